@@ -1,0 +1,45 @@
+"""The one project error type.
+
+Anything that can fail because of what a client sent raises :class:`ShadeplayError`
+with a stable ``type``, a message a student can act on and, where a field is at
+fault, its ``loc`` (a JSON path into the request).  ``server/api/errors.py`` turns
+it into the HTTP response in one place; nothing else builds error responses.
+"""
+
+from __future__ import annotations
+
+from typing import Any, Sequence
+
+
+class ShadeplayError(Exception):
+    """A failure caused by the request, carrying everything the response needs."""
+
+    def __init__(
+        self,
+        type: str,
+        message: str,
+        *,
+        status: int = 422,
+        loc: Sequence[str | int] | None = None,
+        errors: list[dict[str, Any]] | None = None,
+        headers: dict[str, str] | None = None,
+    ) -> None:
+        super().__init__(message)
+        self.type = type
+        self.message = message
+        self.status = status
+        self.loc = list(loc) if loc is not None else None
+        self.errors = errors
+        self.headers = headers or {}
+
+    def to_dict(self) -> dict[str, Any]:
+        body: dict[str, Any] = {"type": self.type, "message": self.message}
+        if self.loc is not None:
+            body["loc"] = self.loc
+        if self.errors:
+            body["errors"] = self.errors
+        return body
+
+
+class RenderFailed(Exception):
+    """A render process died or answered with an internal error (a bug, not input)."""

@@ -1,0 +1,70 @@
+"""Vertex buffers of the meshes a scene uses, uploaded once per render process."""
+
+from __future__ import annotations
+
+from collections import OrderedDict
+from dataclasses import dataclass
+
+import moderngl
+import numpy as np
+
+from server.geometry.primitives import TriangleMesh, build
+
+
+@dataclass
+class GpuMesh:
+    buffers: dict[str, moderngl.Buffer]  # attribute name -> buffer
+    index_buffer: moderngl.Buffer | None
+    vertex_count: int  # vertices drawn (indices when indexed)
+    face_count: int
+
+    def release(self) -> None:
+        for b in self.buffers.values():
+            b.release()
+        if self.index_buffer is not None:
+            self.index_buffer.release()
+
+
+def _f4(a: np.ndarray) -> bytes:
+    return np.ascontiguousarray(a, dtype="f4").tobytes()
+
+
+def upload(ctx: moderngl.Context, mesh: TriangleMesh, flat: bool) -> GpuMesh:
+    if flat:
+        # Unindexed: each corner carries its triangle's normal and centre.
+        corners = mesh.positions[mesh.indices].reshape(-1, 3)
+        normals = np.repeat(mesh.face_normals(), 3, axis=0)
+        centers = np.repeat(mesh.face_centers(), 3, axis=0)
+        buffers = {
+            "a_position": ctx.buffer(_f4(corners)),
+            "a_normal": ctx.buffer(_f4(normals)),
+            "a_face_center": ctx.buffer(_f4(centers)),
+        }
+        return GpuMesh(buffers, None, corners.shape[0], mesh.face_count)
+    buffers = {"a_position": ctx.buffer(_f4(mesh.positions)), "a_normal": ctx.buffer(_f4(mesh.normals))}
+    ibo = ctx.buffer(np.ascontiguousarray(mesh.indices, dtype="u4").tobytes())
+    return GpuMesh(buffers, ibo, mesh.indices.size, mesh.face_count)
+
+
+class MeshCache:
+    """An LRU of uploaded meshes, bounded in entries, keyed by the mesh's scene JSON."""
+
+    def __init__(self, ctx: moderngl.Context, capacity: int = 16) -> None:
+        self.ctx, self.capacity = ctx, capacity
+        self._meshes: OrderedDict[tuple, GpuMesh] = OrderedDict()
+
+    def get(self, mesh_spec, flat: bool) -> tuple[tuple, GpuMesh]:
+        key = (mesh_spec.model_dump_json(), flat)
+        gpu = self._meshes.get(key)
+        if gpu is None:
+            gpu = upload(self.ctx, build(mesh_spec), flat)
+            self._meshes[key] = gpu
+            while len(self._meshes) > self.capacity:
+                _, old = self._meshes.popitem(last=False)
+                old.release()
+        else:
+            self._meshes.move_to_end(key)
+        return key, gpu
+
+    def __contains__(self, key: tuple) -> bool:
+        return key in self._meshes

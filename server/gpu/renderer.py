@@ -1,0 +1,136 @@
+"""One scene -> pixels, in the render process that owns the GL context.
+
+Per request: look up (or compile) the program, look up (or upload) the mesh, write the
+uniforms, draw into a multisampled target, resolve, read back.  Programs, meshes,
+vertex arrays and framebuffers are kept for the next request.
+"""
+
+from __future__ import annotations
+
+import time
+from collections import OrderedDict
+from dataclasses import dataclass, field
+
+import moderngl
+import numpy as np
+
+from server.gpu.context import create_context, gl_info
+from server.gpu.meshes import MeshCache
+from server.gpu.uniforms import scene_uniforms, write_uniforms
+from server.scene.schema import Scene
+from server.shading.cache import ProgramCache
+from server.shading.features import FeatureKey
+
+
+@dataclass
+class RenderResult:
+    pixels: np.ndarray  # (H, W, 3) uint8, row 0 at the top
+    coverage: np.ndarray  # (H, W) float in [0, 1]: how much of each pixel the mesh covers
+    timings_ms: dict[str, float] = field(default_factory=dict)
+    compiled: bool = False
+    key: FeatureKey | None = None
+    samples: int = 0
+    face_count: int = 0
+
+
+class _Targets:
+    """A colour + depth target of one size and sample count, with its resolve target."""
+
+    def __init__(self, ctx: moderngl.Context, width: int, height: int, samples: int) -> None:
+        size = (width, height)
+        self.color = ctx.renderbuffer(size, components=4, samples=samples)
+        self.depth = ctx.depth_renderbuffer(size, samples=samples)
+        self.fbo = ctx.framebuffer(color_attachments=[self.color], depth_attachment=self.depth)
+        self.resolved = None
+        if samples:
+            self.resolved_color = ctx.renderbuffer(size, components=4)
+            self.resolved = ctx.framebuffer(color_attachments=[self.resolved_color])
+
+    def release(self) -> None:
+        for obj in (self.fbo, self.color, self.depth):
+            obj.release()
+        if self.resolved is not None:
+            self.resolved.release()
+            self.resolved_color.release()
+
+
+class Renderer:
+    def __init__(self, ctx: moderngl.Context | None = None) -> None:
+        self.ctx = ctx or create_context()
+        self.info = gl_info(self.ctx)
+        self.programs = ProgramCache(self.ctx)
+        self.meshes = MeshCache(self.ctx)
+        self._vaos: OrderedDict[tuple, moderngl.VertexArray] = OrderedDict()
+        self._targets: OrderedDict[tuple, _Targets] = OrderedDict()
+
+    def _vertex_array(self, key: FeatureKey, program, mesh_key, gpu_mesh) -> moderngl.VertexArray:
+        vao_key = (key, mesh_key)
+        vao = self._vaos.get(vao_key)
+        if vao is None:
+            content = [(buf, "3f", name) for name, buf in gpu_mesh.buffers.items() if name in program]
+            vao = self.ctx.vertex_array(program, content, index_buffer=gpu_mesh.index_buffer, index_element_size=4)
+            self._vaos[vao_key] = vao
+            while len(self._vaos) > 64:
+                self._vaos.popitem(last=False)[1].release()
+        else:
+            self._vaos.move_to_end(vao_key)
+        # A mesh evicted from the mesh cache takes its vertex arrays with it.
+        for stale in [k for k in self._vaos if k[1] not in self.meshes]:
+            self._vaos.pop(stale).release()
+        return vao
+
+    def _targets_for(self, width: int, height: int, samples: int) -> _Targets:
+        key = (width, height, samples)
+        t = self._targets.get(key)
+        if t is None:
+            t = _Targets(self.ctx, width, height, samples)
+            self._targets[key] = t
+            # Keep a few sizes: a playground alternates between two or three.
+            while len(self._targets) > 4:
+                self._targets.popitem(last=False)[1].release()
+        else:
+            self._targets.move_to_end(key)
+        return t
+
+    def render(self, scene: Scene) -> RenderResult:
+        ctx = self.ctx
+        timings: dict[str, float] = {}
+        t0 = time.perf_counter()
+        key = FeatureKey.of(scene)
+        program, compiled = self.programs.get(key)
+        t1 = time.perf_counter()
+        timings["compile"] = (t1 - t0) * 1e3
+
+        mesh_key, gpu_mesh = self.meshes.get(scene.mesh, flat=scene.shading == "flat")
+        vao = self._vertex_array(key, program, mesh_key, gpu_mesh)
+        write_uniforms(program, scene_uniforms(scene))
+
+        # llvmpipe offers 4 samples at most; a request for more gets the most there is.
+        samples = min(scene.msaa, self.info["max_samples"])
+        targets = self._targets_for(scene.width, scene.height, samples)
+        targets.fbo.use()
+        ctx.viewport = (0, 0, scene.width, scene.height)
+        ctx.enable_only(moderngl.DEPTH_TEST)
+        r, g, b = (min(c, 1.0) for c in scene.background)
+        targets.fbo.clear(r, g, b, 0.0, depth=1.0)
+        vao.render(moderngl.TRIANGLES, vertices=gpu_mesh.vertex_count)
+        if targets.resolved is not None:
+            ctx.copy_framebuffer(targets.resolved, targets.fbo)
+        ctx.finish()
+        t2 = time.perf_counter()
+        timings["draw"] = (t2 - t1) * 1e3
+
+        source = targets.resolved if targets.resolved is not None else targets.fbo
+        raw = source.read(components=4, alignment=1)
+        rgba = np.frombuffer(raw, dtype=np.uint8).reshape(scene.height, scene.width, 4)[::-1]
+        t3 = time.perf_counter()
+        timings["readback"] = (t3 - t2) * 1e3
+        return RenderResult(
+            pixels=np.ascontiguousarray(rgba[..., :3]),
+            coverage=rgba[..., 3].astype(np.float64) / 255.0,
+            timings_ms=timings,
+            compiled=compiled,
+            key=key,
+            samples=samples,
+            face_count=gpu_mesh.face_count,
+        )

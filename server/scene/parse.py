@@ -1,0 +1,100 @@
+"""Request bytes -> a validated, canonical :class:`Scene`.
+
+Python's ``json`` module accepts ``NaN`` and ``Infinity`` (not JSON) by default.  They are
+let through to pydantic as floats here, so that the rejection carries the field's ``loc``;
+the models have ``allow_inf_nan=False``.
+"""
+
+from __future__ import annotations
+
+import hashlib
+import json
+from typing import Any
+
+from pydantic import ValidationError
+
+from server.config import Settings, get_settings
+from server.errors import ShadeplayError
+from server.scene.presets import MATERIAL_PRESETS
+from server.scene.schema import Material, Scene
+
+_LIGHT_TAGS = {"directional", "point", "spot"}
+_MESH_TAGS = {"sphere", "cube", "plane", "torus"}
+
+
+def _clean_loc(loc: tuple) -> list[str | int]:
+    """Drop the tag pydantic inserts for a discriminated union, leaving a JSON path."""
+    out: list[str | int] = []
+    for i, part in enumerate(loc):
+        prev = loc[i - 1] if i else None
+        if part in _LIGHT_TAGS and isinstance(prev, int) and "lights" in loc[:i]:
+            continue
+        if part in _MESH_TAGS and prev == "mesh":
+            continue
+        out.append(part)
+    return out
+
+
+def validation_error(exc: ValidationError, prefix: tuple = ()) -> ShadeplayError:
+    errors = []
+    for e in exc.errors(include_url=False, include_context=False, include_input=False):
+        loc = list(prefix) + _clean_loc(e["loc"])
+        msg = e["msg"]
+        if msg.startswith("Value error, "):
+            msg = msg[len("Value error, ") :]
+        errors.append({"loc": loc, "message": msg, "type": e["type"]})
+    first = errors[0]
+    where = ".".join(str(p) for p in first["loc"]) or "scene"
+    more = f" (and {len(errors) - 1} more)" if len(errors) > 1 else ""
+    return ShadeplayError(
+        "validation_error", f"{where}: {first['message']}{more}", loc=first["loc"], errors=errors
+    )
+
+
+def loads(raw: bytes | str) -> Any:
+    """Parse JSON; a syntax error is the client's and gets a 422 saying where."""
+    try:
+        return json.loads(raw, parse_constant=float)
+    except json.JSONDecodeError as exc:
+        raise ShadeplayError(
+            "invalid_json", f"the body is not valid JSON: {exc.msg} at line {exc.lineno} column {exc.colno}"
+        ) from None
+    except RecursionError:
+        raise ShadeplayError("invalid_json", "the body's JSON is nested too deeply") from None
+    except UnicodeDecodeError:
+        raise ShadeplayError("invalid_json", "the body is not UTF-8 text") from None
+
+
+def parse_scene(data: Any, settings: Settings | None = None, *, prefix: tuple = ()) -> Scene:
+    """Validate a decoded JSON value against the contract and the configured limits."""
+    settings = settings or get_settings()
+    if not isinstance(data, dict):
+        raise ShadeplayError("validation_error", "a scene is a JSON object", loc=list(prefix))
+    try:
+        scene = Scene.model_validate(data, context={"limits": settings})
+    except ValidationError as exc:
+        raise validation_error(exc, prefix) from None
+    return canonical(scene)
+
+
+def resolve_material(material: Material) -> Material:
+    """A preset's values, overridden by any field the scene sets itself."""
+    if material.preset is None:
+        return material
+    values = {k: v for k, v in MATERIAL_PRESETS[material.preset].items() if k != "source"}
+    values.update({k: getattr(material, k) for k in material.model_fields_set if k != "preset"})
+    return Material(**values)
+
+
+def canonical(scene: Scene) -> Scene:
+    """Defaults filled and presets resolved: two scenes that render alike compare equal."""
+    return scene.model_copy(update={"material": resolve_material(scene.material)})
+
+
+def canonical_json(scene: Scene) -> str:
+    # Floats go through repr (shortest round trip), so the text is stable across runs.
+    return json.dumps(scene.model_dump(mode="json"), sort_keys=True, separators=(",", ":"))
+
+
+def scene_hash(scene: Scene) -> str:
+    return hashlib.sha256(canonical_json(scene).encode()).hexdigest()

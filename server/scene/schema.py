@@ -1,0 +1,246 @@
+"""The scene contract (``shared/design/SCENE.md``, version 1) as pydantic v2 models.
+
+Every model forbids unknown fields and rejects NaN and ±Infinity.  The checks that
+involve two fields (eye == target, near >= far, ...) are field validators on the later
+field, so that the error's ``loc`` names the field a student has to change.
+"""
+
+from __future__ import annotations
+
+import math
+from typing import Annotated, Literal, Union
+
+from pydantic import (
+    AllowInfNan,
+    Strict as StrictMode,
+    BaseModel,
+    ConfigDict,
+    Field,
+    ValidationInfo,
+    field_validator,
+    model_validator,
+)
+
+from server.scene.presets import MATERIAL_PRESETS
+
+# Strict numbers: JSON true/false and "1.5" are not numbers here.
+FiniteFloat = Annotated[float, AllowInfNan(False), StrictMode()]
+NonNegative = Annotated[FiniteFloat, Field(ge=0)]
+Int = Annotated[int, StrictMode()]
+Vec3 = tuple[FiniteFloat, FiniteFloat, FiniteFloat]
+# Linear RGB; components may exceed 1 (a bright light) but never go below 0.
+Color = tuple[NonNegative, NonNegative, NonNegative]
+
+
+class Strict(BaseModel):
+    model_config = ConfigDict(extra="forbid", allow_inf_nan=False, frozen=True)
+
+
+def _length(v: Vec3) -> float:
+    return math.sqrt(sum(c * c for c in v))
+
+
+def _nonzero_direction(v: Vec3) -> Vec3:
+    if _length(v) == 0.0:
+        raise ValueError("must not be the zero vector: a direction needs a length")
+    return v
+
+
+# --- mesh -----------------------------------------------------------------------
+
+
+class SphereMesh(Strict):
+    primitive: Literal["sphere"] = "sphere"
+    subdivisions: Int = Field(5, ge=0, le=7, description="icosphere subdivision level")
+
+
+class CubeMesh(Strict):
+    primitive: Literal["cube"]
+
+
+class PlaneMesh(Strict):
+    primitive: Literal["plane"]
+    # Extension: a grid, so that Gouraud shading under a point light has vertices to use.
+    segments: Int = Field(16, ge=1, le=512, description="grid cells along each side")
+
+
+class TorusMesh(Strict):
+    primitive: Literal["torus"]
+    # Extension: the default torus fits in the unit sphere like the other primitives.
+    major_radius: FiniteFloat = Field(0.7, gt=0, le=100)
+    minor_radius: FiniteFloat = Field(0.3, gt=0, le=100)
+    major_sections: Int = Field(64, ge=3, le=1024)
+    minor_sections: Int = Field(32, ge=3, le=1024)
+
+
+Mesh = Annotated[Union[SphereMesh, CubeMesh, PlaneMesh, TorusMesh], Field(discriminator="primitive")]
+
+
+# --- model, camera --------------------------------------------------------------
+
+
+class Model(Strict):
+    translate: Vec3 = (0.0, 0.0, 0.0)
+    rotate_deg: Vec3 = Field((0.0, 0.0, 0.0), description="[rx, ry, rz]; M = T·Rz·Ry·Rx·S")
+    scale: Vec3 = (1.0, 1.0, 1.0)
+
+    @field_validator("scale")
+    @classmethod
+    def _invertible(cls, v: Vec3) -> Vec3:
+        if any(c == 0.0 for c in v):
+            raise ValueError("no scale component may be 0: the model matrix would be singular")
+        return v
+
+
+class Camera(Strict):
+    eye: Vec3 = (0.0, 0.0, 3.0)
+    target: Vec3 = (0.0, 0.0, 0.0)
+    up: Vec3 = (0.0, 1.0, 0.0)
+    fov_y_deg: FiniteFloat = Field(45.0, gt=0, lt=180)
+    near: FiniteFloat = Field(0.1, gt=0)
+    far: FiniteFloat = 100.0
+
+    @field_validator("target")
+    @classmethod
+    def _target_differs_from_eye(cls, v: Vec3, info: ValidationInfo) -> Vec3:
+        eye = info.data.get("eye")
+        if eye is not None and tuple(eye) == tuple(v):
+            raise ValueError("target must differ from eye: the view direction would be undefined")
+        return v
+
+    @field_validator("up")
+    @classmethod
+    def _up_not_parallel(cls, v: Vec3, info: ValidationInfo) -> Vec3:
+        _nonzero_direction(v)
+        eye, target = info.data.get("eye"), info.data.get("target")
+        if eye is not None and target is not None:
+            f = [t - e for t, e in zip(target, eye)]
+            cross = (f[1] * v[2] - f[2] * v[1], f[2] * v[0] - f[0] * v[2], f[0] * v[1] - f[1] * v[0])
+            # Relative test: parallel up leaves no sideways axis for the camera.
+            if _length(cross) <= 1e-9 * _length(f) * _length(v):
+                raise ValueError("up must not be parallel to the view direction (eye -> target)")
+        return v
+
+    @field_validator("far")
+    @classmethod
+    def _far_beyond_near(cls, v: float, info: ValidationInfo) -> float:
+        near = info.data.get("near")
+        if near is not None and not v > near:
+            raise ValueError(f"far must be greater than near ({near})")
+        return v
+
+
+# --- material ------------------------------------------------------------------
+
+
+class Material(Strict):
+    """k_a, k_d, k_s and the shininess n; or a preset, optionally with overrides."""
+
+    preset: str | None = Field(None, description="a name from GET /v1/materials")
+    ambient: Color = (0.0, 0.0, 0.0)
+    diffuse: Color = (0.5, 0.2, 0.7)
+    specular: Color = (0.7, 0.7, 0.7)
+    shininess: NonNegative = 200.0
+
+    @field_validator("preset")
+    @classmethod
+    def _known_preset(cls, v: str | None) -> str | None:
+        if v is not None and v not in MATERIAL_PRESETS:
+            raise ValueError(f"unknown preset {v!r}; known: {', '.join(sorted(MATERIAL_PRESETS))}")
+        return v
+
+
+# --- lights --------------------------------------------------------------------
+
+
+class Attenuation(Strict):
+    """f_a = min(1 / (c1 + c2·d + c3·d²), 1)."""
+
+    constant: NonNegative = 1.0
+    linear: NonNegative = 0.0
+    quadratic: NonNegative = 0.0
+
+    @model_validator(mode="after")
+    def _not_all_zero(self) -> "Attenuation":
+        if self.constant == 0 and self.linear == 0 and self.quadratic == 0:
+            raise ValueError("c1 = c2 = c3 = 0 divides by zero: give at least one a positive value")
+        return self
+
+    @property
+    def is_identity(self) -> bool:
+        """True when f_a is 1 at every distance, so the shader needs no attenuation code."""
+        return self.constant <= 1.0 and self.linear == 0.0 and self.quadratic == 0.0 and self.constant > 0.0
+
+
+class LightBase(Strict):
+    ambient: Color = (0.0, 0.0, 0.0)
+    diffuse: Color = (1.0, 1.0, 1.0)
+    specular: Color = (1.0, 1.0, 1.0)
+
+
+class DirectionalLight(LightBase):
+    type: Literal["directional"]
+    direction: Vec3 = Field((-1.0, -1.0, -1.0), description="the direction the light travels")
+
+    _check_direction = field_validator("direction")(_nonzero_direction)
+
+
+class PointLight(LightBase):
+    type: Literal["point"]
+    position: Vec3 = (100.0, 100.0, 100.0)
+    attenuation: Attenuation = Attenuation()
+
+
+class SpotLight(LightBase):
+    type: Literal["spot"]
+    position: Vec3 = (0.0, 0.0, 5.0)
+    direction: Vec3 = Field((0.0, 0.0, -1.0), description="the cone axis D")
+    cutoff_deg: FiniteFloat = Field(30.0, gt=0, le=90, description="the cone's half-angle")
+    exponent: NonNegative = 1.0
+    attenuation: Attenuation = Attenuation()
+
+    _check_direction = field_validator("direction")(_nonzero_direction)
+
+
+Light = Annotated[Union[DirectionalLight, PointLight, SpotLight], Field(discriminator="type")]
+
+
+# --- the scene -----------------------------------------------------------------
+
+
+def _default_lights() -> list:
+    return [PointLight(type="point", position=(100.0, 100.0, 100.0))]
+
+
+class Scene(Strict):
+    mesh: Mesh = Field(default_factory=SphereMesh)
+    model: Model = Model()
+    camera: Camera = Camera()
+    material: Material = Material()
+    lights: list[Light] = Field(default_factory=_default_lights, max_length=8)
+    shading: Literal["flat", "gouraud", "phong"] = "phong"
+    lighting: Literal["lambert", "phong", "blinn_phong"] = "blinn_phong"
+    space: Literal["eye", "world"] = "eye"
+    width: Int = Field(512, ge=1)
+    height: Int = Field(512, ge=1)
+    msaa: Literal[0, 2, 4, 8] = 4
+    background: Color = (0.1, 0.1, 0.1)
+
+    # The configured limits come in through the validation context (server.scene.parse).
+    @field_validator("width", "height")
+    @classmethod
+    def _size_within_limits(cls, v: int, info: ValidationInfo) -> int:
+        limits = (info.context or {}).get("limits")
+        if limits is not None:
+            limit = limits.max_width if info.field_name == "width" else limits.max_height
+            if v > limit:
+                raise ValueError(f"{info.field_name} {v} is over the limit of {limit} pixels")
+        return v
+
+    @field_validator("lights")
+    @classmethod
+    def _lights_within_limit(cls, v: list, info: ValidationInfo) -> list:
+        limits = (info.context or {}).get("limits")
+        if limits is not None and len(v) > limits.max_lights:
+            raise ValueError(f"{len(v)} lights is over the limit of {limits.max_lights}")
+        return v

@@ -1,0 +1,87 @@
+"""FeatureKey -> GLSL source, assembled from ``shaders/`` with ``#include <chunk>``.
+
+The prologue is the ``#version`` line and the key's ``#define``s, then ``#line 1 0`` so that
+line numbers in the template stay true.  Each included chunk gets its own GLSL source-string
+number (``#line 1 N``), and the line after the include is restored with ``#line``, so a
+compile error ``N:LINE`` points at the right file and line; ``ComposedShader.sources`` maps
+N to the file name.  A chunk is included once per stage, and an include the key does not
+need becomes a one-line comment.
+"""
+
+from __future__ import annotations
+
+import os
+import re
+from dataclasses import dataclass, field
+from functools import lru_cache
+from pathlib import Path
+
+from server.shading.features import FeatureKey, Stage
+
+GLSL_VERSION = "#version 410 core"
+_INCLUDE = re.compile(r"^[ \t]*#include\s*<([A-Za-z0-9_]+)>[ \t]*$")
+
+
+def shader_dir() -> Path:
+    override = os.environ.get("SHADEPLAY_SHADER_DIR")
+    return Path(override) if override else Path(__file__).resolve().parents[2] / "shaders"
+
+
+@lru_cache(maxsize=None)
+def _read(relative: str) -> str:
+    return (shader_dir() / relative).read_text()
+
+
+@dataclass
+class ComposedShader:
+    source: str
+    sources: list[str] = field(default_factory=list)  # GLSL source-string number -> file
+
+
+class _Composer:
+    def __init__(self, key: FeatureKey, stage: Stage) -> None:
+        self.key, self.stage = key, stage
+        self.sources: list[str] = []
+        self.included: set[str] = set()
+
+    def expand(self, relative: str) -> list[str]:
+        number = len(self.sources)
+        self.sources.append(relative)
+        out: list[str] = []
+        for lineno, line in enumerate(_read(relative).splitlines(), start=1):
+            m = _INCLUDE.match(line)
+            if not m:
+                out.append(line)
+                continue
+            name = m.group(1)
+            chunk = self.key.chunk_for(name, self.stage)
+            if chunk is None:
+                out.append(f"// <{name}>: not needed by this scene")
+                continue
+            if chunk in self.included:
+                out.append(f"// <{name}>: already included")
+                continue
+            self.included.add(chunk)
+            path = f"chunks/{chunk}.glsl"
+            if not (shader_dir() / path).is_file():
+                raise FileNotFoundError(f"{relative}:{lineno}: no chunk {path} for <{name}>")
+            out.append(f"#line 1 {len(self.sources)}")
+            out.extend(self.expand(path))
+            out.append(f"#line {lineno + 1} {number}")
+        return out
+
+
+def compose(key: FeatureKey, stage: Stage) -> ComposedShader:
+    template = "mesh.vert" if stage == "vertex" else "mesh.frag"
+    composer = _Composer(key, stage)
+    body = composer.expand(template)
+    prologue = [GLSL_VERSION]
+    prologue += [f"#define {n} {v}" if v is not None else f"#define {n}" for n, v in key.defines()]
+    prologue.append("#line 1 0")
+    return ComposedShader("\n".join(prologue + body) + "\n", composer.sources)
+
+
+@lru_cache(maxsize=256)
+def program_source(key: FeatureKey) -> tuple[ComposedShader, ComposedShader]:
+    """Both stages for a key (pure text: safe to call in the web process)."""
+    return compose(key, "vertex"), compose(key, "fragment")

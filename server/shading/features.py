@@ -1,0 +1,88 @@
+"""A scene reduced to the few facts that decide its shader program.
+
+Two scenes with the same :class:`FeatureKey` run the same GLSL; everything else about them
+(colours, positions, sizes) is uniforms.  ``chunk_for`` says which chunk file, if any, an
+``#include <name>`` resolves to for a key, so the composed source holds only what the scene
+needs (three.js's ``USE_*`` prefix, done by omission instead of ``#ifdef``).
+"""
+
+from __future__ import annotations
+
+from dataclasses import asdict, dataclass
+from typing import Literal
+
+from server.scene.schema import DirectionalLight, PointLight, Scene, SpotLight
+
+Stage = Literal["vertex", "fragment"]
+
+
+@dataclass(frozen=True)
+class FeatureKey:
+    shading: str
+    lighting: str
+    space: str
+    directional_lights: int
+    point_lights: int
+    spot_lights: int
+    # False when every point/spot light has f_a = 1 at all distances.
+    attenuation: bool
+
+    @classmethod
+    def of(cls, scene: Scene) -> "FeatureKey":
+        lights = scene.lights
+        positional = [l for l in lights if isinstance(l, (PointLight, SpotLight))]
+        return cls(
+            shading=scene.shading,
+            lighting=scene.lighting,
+            space=scene.space,
+            directional_lights=sum(isinstance(l, DirectionalLight) for l in lights),
+            point_lights=sum(isinstance(l, PointLight) for l in lights),
+            spot_lights=sum(isinstance(l, SpotLight) for l in lights),
+            attenuation=any(not l.attenuation.is_identity for l in positional),
+        )
+
+    def to_dict(self) -> dict:
+        return asdict(self)
+
+    @property
+    def lighting_stage(self) -> Stage:
+        """Phong shading lights each fragment; flat and Gouraud light vertices."""
+        return "fragment" if self.shading == "phong" else "vertex"
+
+    def defines(self) -> list[tuple[str, str | None]]:
+        out: list[tuple[str, str | None]] = [
+            (f"SHADING_{self.shading.upper()}", None),
+            (f"LIGHTING_{self.lighting.upper()}", None),
+            (f"LIGHTING_SPACE_{self.space.upper()}", None),
+        ]
+        for name, count in (
+            ("NUM_DIRECTIONAL_LIGHTS", self.directional_lights),
+            ("NUM_POINT_LIGHTS", self.point_lights),
+            ("NUM_SPOT_LIGHTS", self.spot_lights),
+        ):
+            if count:
+                out.append((name, str(count)))
+        return out
+
+    def chunk_for(self, name: str, stage: Stage) -> str | None:
+        """The chunk file (without .glsl) that ``#include <name>`` means here, or None."""
+        if name in ("lighting_vertex", "lighting_fragment"):
+            return "lighting" if name == f"lighting_{self.lighting_stage}" else None
+        if name in ("shading_vertex", "shading_fragment"):
+            return f"shading_{self.shading}_{stage}"
+        if name == "view":
+            return f"view_{self.space}"
+        if name == "reflection":
+            return f"reflection_{self.lighting}"
+        if name == "attenuation":
+            if not (self.point_lights or self.spot_lights):
+                return None
+            return "attenuation" if self.attenuation else "attenuation_none"
+        for kind, count in (
+            ("directional", self.directional_lights),
+            ("point", self.point_lights),
+            ("spot", self.spot_lights),
+        ):
+            if name in (f"light_{kind}", f"light_{kind}_pars"):
+                return name if count else None
+        return name

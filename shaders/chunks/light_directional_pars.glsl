@@ -1,0 +1,8 @@
+// A light at infinite distance: L is the same at every point.
+struct DirectionalLight {
+    vec3 to_light;   // L = -normalize(direction), computed on the CPU
+    vec3 ambient;
+    vec3 diffuse;
+    vec3 specular;
+};
+uniform DirectionalLight u_directional[NUM_DIRECTIONAL_LIGHTS];

@@ -1,0 +1,9 @@
+    for (int i = 0; i < NUM_POINT_LIGHTS; ++i) {
+        vec3 to_light = u_point[i].position - P;
+        float d = length(to_light);
+        // A light exactly at the surface point has no direction: take N (full N.L).
+        vec3 L = normalize_or(to_light, N);
+        I += u_material.ambient * u_point[i].ambient
+           + ATTENUATION(u_point[i].attenuation, d)
+             * reflect_direct(N, L, V, u_point[i].diffuse, u_point[i].specular);
+    }

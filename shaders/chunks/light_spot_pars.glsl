@@ -1,0 +1,17 @@
+// A point light limited to a cone around the axis D, f_spot = max(-L.D, 0)^exponent inside.
+struct SpotLight {
+    vec3 position;
+    vec3 direction;     // the cone axis D, unit length (CPU)
+    float cos_cutoff;   // cos(cutoff_deg), computed on the CPU in float64
+    float exponent;
+    vec3 attenuation;   // (c1, c2, c3)
+    vec3 ambient;
+    vec3 diffuse;
+    vec3 specular;
+};
+uniform SpotLight u_spot[NUM_SPOT_LIGHTS];
+
+float spot_factor(SpotLight s, vec3 L) {
+    float cos_angle = dot(-L, s.direction);
+    return cos_angle >= s.cos_cutoff ? pow_safe(max(cos_angle, 0.0), s.exponent) : 0.0;
+}
