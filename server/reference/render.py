@@ -19,6 +19,7 @@ class ReferenceImage:
     mask: np.ndarray  # (H, W) bool: the ray through the pixel centre hits the surface
     face: np.ndarray | None = None  # (H, W) triangle index, -1 for none (mesh geometry)
     bary: np.ndarray | None = None  # (H, W, 3) barycentrics in that triangle
+    points: np.ndarray | None = None  # (H, W, 3) world position of the hit
 
     def quantized(self) -> np.ndarray:
         """8-bit output as SCENE.md defines it: round(255 · c)."""
@@ -33,7 +34,7 @@ def _analytic(scene, normal_rule: str) -> ReferenceImage:
     normals = normals_to_world(scene.model, obj, normal_rule)
     color = shade(scene, world, normals)
     bg = np.minimum(np.asarray(scene.background, dtype=np.float64), 1.0)
-    return ReferenceImage(np.where(hit[..., None], color, bg), hit)
+    return ReferenceImage(np.where(hit[..., None], color, bg), hit, points=world)
 
 
 def _mesh(scene, normal_rule: str) -> ReferenceImage:
@@ -62,8 +63,9 @@ def _mesh(scene, normal_rule: str) -> ReferenceImage:
         n /= np.maximum(np.linalg.norm(n, axis=-1, keepdims=True), 1e-300)
         p = np.einsum("hwk,hwkc->hwc", bary, world_vertices[corners])
         color = shade(scene, p, n)
+    p = np.einsum("hwk,hwkc->hwc", bary, world_vertices[corners])
     bg = np.minimum(np.asarray(scene.background, dtype=np.float64), 1.0)
-    return ReferenceImage(np.where(hit[..., None], color, bg), hit, np.where(hit, face, -1), bary)
+    return ReferenceImage(np.where(hit[..., None], color, bg), hit, np.where(hit, face, -1), bary, p)
 
 
 def reference_image(scene, *, geometry: str = "analytic", normal_rule: str = "inverse_transpose") -> ReferenceImage:

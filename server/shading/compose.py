@@ -5,7 +5,7 @@ line numbers in the template stay true.  Each included chunk gets its own GLSL s
 number (``#line 1 N``), and the line after the include is restored with ``#line``, so a
 compile error ``N:LINE`` points at the right file and line; ``ComposedShader.sources`` maps
 N to the file name.  A chunk is included once per stage, and an include the key does not
-need becomes a one-line comment.
+need leaves an empty line, so the source holds nothing of it.
 """
 
 from __future__ import annotations
@@ -55,11 +55,9 @@ class _Composer:
                 continue
             name = m.group(1)
             chunk = self.key.chunk_for(name, self.stage)
-            if chunk is None:
-                out.append(f"// <{name}>: not needed by this scene")
-                continue
-            if chunk in self.included:
-                out.append(f"// <{name}>: already included")
+            if chunk is None or chunk in self.included:
+                # Not needed (or already in): leave no trace, only the line, to keep numbering.
+                out.append("")
                 continue
             self.included.add(chunk)
             path = f"chunks/{chunk}.glsl"

@@ -1,4 +1,4 @@
-// A light at infinite distance: L is the same at every point.
+// A light at infinite distance, like the sun: L is the same everywhere.
 struct DirectionalLight {
     vec3 to_light;   // L = -normalize(direction), computed on the CPU
     vec3 ambient;

@@ -1,5 +1,5 @@
-// The lighting equation of SCENE.md, for the lights this scene has:
-// I = sum_i [ k_a I_a,i + f_spot,i f_a,i (k_d I_d,i diffuse_i + k_s I_s,i spec_i) ], clamped.
+// The lighting equation of SCENE.md, summed over the lights this scene has: each light
+// type's chunk adds k_a I_a plus its dimmed reflect_direct() term, and the sum is clamped.
 #include <numerics>
 #include <material_pars>
 #include <view>

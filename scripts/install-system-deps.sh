@@ -1,0 +1,31 @@
+#!/bin/sh
+# The Debian packages shadeplay needs at run time, installed only when missing.
+# Used by `make run`, `make test` (and so CI) and by docker/Dockerfile, so all three
+# take the same steps.  libegl-mesa0 is named because libegl1 only recommends it, and
+# without a vendor library EGL finds no implementation.
+set -eu
+
+PACKAGES="libegl1 libegl-mesa0 libgl1-mesa-dri"
+missing=""
+for pkg in $PACKAGES; do
+    if ! dpkg-query -W -f='${Status}' "$pkg" 2>/dev/null | grep -q "install ok installed"; then
+        missing="$missing $pkg"
+    fi
+done
+# A fresh Debian has python3 but not always its venv module (python3-venv).
+if ! command -v python3 >/dev/null 2>&1; then
+    missing="$missing python3 python3-venv"
+elif ! python3 -c "import venv, ensurepip" >/dev/null 2>&1; then
+    missing="$missing python3-venv"
+fi
+
+[ -z "$missing" ] && exit 0
+
+if [ "$(id -u)" -ne 0 ]; then
+    SUDO=sudo
+else
+    SUDO=
+fi
+echo "installing Debian packages:$missing"
+$SUDO apt-get update
+DEBIAN_FRONTEND=noninteractive $SUDO apt-get install -y --no-install-recommends $missing

@@ -1,0 +1,38 @@
+"""python -m server [serve] [--host H] [--port P] [--workers N] · python -m server schema"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import sys
+
+
+def main(argv: list[str] | None = None) -> int:
+    argv = list(sys.argv[1:] if argv is None else argv)
+    command = argv.pop(0) if argv and argv[0] in ("serve", "schema") else "serve"
+    if command == "schema":
+        from server.api.meta import scene_json_schema
+
+        print(json.dumps(scene_json_schema(), indent=2))
+        return 0
+
+    from server.config import Settings
+
+    defaults = Settings()
+    parser = argparse.ArgumentParser(prog="python -m server", description="serve shadeplay")
+    parser.add_argument("--host", default=defaults.host)
+    parser.add_argument("--port", type=int, default=defaults.port)
+    parser.add_argument("--workers", type=int, default=defaults.workers, help="render processes")
+    args = parser.parse_args(argv)
+    settings = defaults.model_copy(update={"host": args.host, "port": args.port, "workers": args.workers})
+
+    import uvicorn
+
+    from server.app import create_app
+
+    uvicorn.run(create_app(settings), host=settings.host, port=settings.port, log_level="info")
+    return 0
+
+
+if __name__ == "__main__":
+    sys.exit(main())

@@ -1,0 +1,27 @@
+"""POST /v1/shader: the exact GLSL a scene would run, composed here without any GL."""
+
+from __future__ import annotations
+
+from fastapi import APIRouter, Request
+
+from server.api.deps import SettingsDep
+from server.api.render import SCENE_BODY
+from server.scene.parse import loads, parse_scene
+from server.shading.compose import program_source
+from server.shading.features import FeatureKey
+
+router = APIRouter(tags=["shading"])
+
+
+@router.post("/v1/shader", openapi_extra=SCENE_BODY)
+async def shader(request: Request, settings: SettingsDep) -> dict:
+    scene = parse_scene(loads(await request.body()), settings)
+    key = FeatureKey.of(scene)
+    vertex, fragment = program_source(key)
+    return {
+        "key": key.to_dict(),
+        "vertex": vertex.source,
+        "fragment": fragment.source,
+        # GLSL source-string number -> file, to read compile errors "N:LINE" by.
+        "sources": {"vertex": vertex.sources, "fragment": fragment.sources},
+    }

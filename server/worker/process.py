@@ -1,0 +1,67 @@
+"""The body of one render process: it owns an EGL context and answers jobs over a pipe.
+
+Messages in:  ("render", scene_dict) · ("info",) · ("stop",)
+Messages out: ("ready", gl_info) once, then per job
+              ("ok", png_bytes, meta) · ("info", gl_info) · ("error", type, message)
+
+The render process never parses HTTP; the web process never touches GL.
+"""
+
+from __future__ import annotations
+
+import logging
+import time
+import traceback
+from multiprocessing.connection import Connection
+
+
+def worker_main(conn: Connection) -> None:
+    # Imported here so that the web process, which imports this module to spawn it,
+    # never loads the GL stack.
+    from server.encode import encode_png
+    from server.errors import ShadeplayError
+    from server.gpu.renderer import Renderer
+    from server.scene.schema import Scene
+
+    log = logging.getLogger("shadeplay.worker")
+    try:
+        renderer = Renderer()
+    except Exception as exc:  # no EGL here: say so and end, the pool reports it
+        conn.send(("failed", f"{type(exc).__name__}: {exc}"))
+        return
+    conn.send(("ready", renderer.info))
+    while True:
+        try:
+            message = conn.recv()
+        except (EOFError, OSError):
+            return  # the web process went away
+        kind = message[0]
+        if kind == "stop":
+            return
+        if kind == "info":
+            conn.send(("info", renderer.info))
+            continue
+        if kind != "render":
+            conn.send(("error", "internal_error", f"unknown job {kind!r}"))
+            continue
+        try:
+            scene = Scene.model_validate(message[1])
+            result = renderer.render(scene)
+            t = time.perf_counter()
+            png = encode_png(result.pixels)
+            timings = dict(result.timings_ms, encode=(time.perf_counter() - t) * 1e3)
+            meta = {
+                "timings_ms": timings,
+                "compiled": result.compiled,
+                "key": result.key.to_dict(),
+                "samples": result.samples,
+                "faces": result.face_count,
+                "programs_compiled": renderer.programs.compiles,
+                "program_hits": renderer.programs.hits,
+            }
+            conn.send(("ok", png, meta))
+        except ShadeplayError as exc:
+            conn.send(("error", exc.type, exc.message))
+        except Exception:
+            log.error("render failed:\n%s", traceback.format_exc())
+            conn.send(("error", "internal_error", "the render process failed; see the service log"))

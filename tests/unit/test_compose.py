@@ -1,0 +1,108 @@
+"""Scene -> FeatureKey -> composed GLSL, with only what the scene needs."""
+
+from __future__ import annotations
+
+import re
+
+import pytest
+
+from server.shading.compose import GLSL_VERSION, program_source, shader_dir
+from server.shading.features import FeatureKey
+from tests.support import scene
+
+
+def _sources(**fields):
+    return program_source(FeatureKey.of(scene(**fields)))
+
+
+def test_one_directional_light_has_no_point_spot_or_attenuation_code():
+    for stage in _sources(lights=[{"type": "directional"}]):
+        found = re.findall(r"(?i)point|spot|attenuation", stage.source)
+        assert found == [], found
+        assert "#define NUM_DIRECTIONAL_LIGHTS 1" in stage.source or "u_directional" not in stage.source
+    vertex, fragment = _sources(lights=[{"type": "directional"}])
+    assert "u_directional[NUM_DIRECTIONAL_LIGHTS]" in fragment.source  # Phong shading: lit per fragment
+    assert "u_directional" not in vertex.source
+
+
+def test_each_light_type_brings_its_own_chunks():
+    _, frag = _sources(
+        lights=[{"type": "point", "attenuation": {"constant": 1, "linear": 0.1, "quadratic": 0}}, {"type": "spot"}]
+    )
+    src = frag.source
+    assert "#define NUM_POINT_LIGHTS 1" in src and "#define NUM_SPOT_LIGHTS 1" in src
+    assert "NUM_DIRECTIONAL_LIGHTS" not in src and "DirectionalLight" not in src
+    assert "float attenuation(vec3 c, float d)" in src and "spot_factor" in src
+
+
+def test_identity_attenuation_compiles_no_attenuation_function():
+    _, frag = _sources(lights=[{"type": "point"}])  # default (1, 0, 0): f_a = 1 everywhere
+    assert "float attenuation(" not in frag.source
+    assert "#define ATTENUATION(c, d) 1.0" in frag.source
+
+
+def test_lighting_model_chunks_are_exclusive():
+    for lighting, present, absent in [
+        ("lambert", [], ["pow_safe(max(dot(R", "normalize_or(L + V"]),
+        ("phong", ["vec3 R = 2.0 * n_dot_l * N - L"], ["normalize_or(L + V"]),
+        ("blinn_phong", ["normalize_or(L + V, N)"], ["vec3 R = 2.0"]),
+    ]:
+        _, frag = _sources(lighting=lighting)
+        for text in present:
+            assert text in frag.source, (lighting, text)
+        for text in absent:
+            assert text not in frag.source, (lighting, text)
+
+
+@pytest.mark.parametrize("shading, lit_in", [("flat", "vertex"), ("gouraud", "vertex"), ("phong", "fragment")])
+def test_lighting_goes_to_the_stage_the_shading_says(shading, lit_in):
+    vertex, fragment = _sources(shading=shading)
+    lit, unlit = (vertex, fragment) if lit_in == "vertex" else (fragment, vertex)
+    assert "vec3 shade(vec3 P, vec3 N)" in lit.source
+    assert "shade(" not in unlit.source
+    assert ("a_face_center" in vertex.source) == (shading == "flat")
+
+
+def test_key_ignores_what_is_only_uniforms():
+    a = FeatureKey.of(scene(material={"diffuse": [1, 0, 0]}, lights=[{"type": "point", "position": [1, 2, 3]}]))
+    b = FeatureKey.of(scene(material={"preset": "gold"}, lights=[{"type": "point", "position": [-4, 0, 9]}], width=64))
+    assert a == b and hash(a) == hash(b)
+    c = FeatureKey.of(scene(lights=[{"type": "point"}, {"type": "point"}]))
+    assert c != a and c.point_lights == 2
+
+
+def test_line_directives_map_back_to_files():
+    """After each `#line 1 N` the next line is the first line of file N, and after the
+    restoring `#line K M` comes line K of file M: compile errors point at real lines."""
+    checked = 0
+    for stage in _sources(lights=[{"type": "directional"}, {"type": "point"}, {"type": "spot"}], shading="gouraud"):
+        lines = stage.source.splitlines()
+        assert lines[0] == GLSL_VERSION
+        files = {i: (shader_dir() / name).read_text().splitlines() for i, name in enumerate(stage.sources)}
+        current_file, current_line = None, None
+        for line in lines:
+            m = re.fullmatch(r"#line (\d+) (\d+)", line)
+            if m:
+                current_line, current_file = int(m.group(1)), int(m.group(2))
+                continue
+            if current_file is None:
+                continue
+            original = files[current_file][current_line - 1]
+            if line:  # an include that resolved to nothing leaves an empty line
+                assert line == original, (stage.sources[current_file], current_line, line, original)
+                checked += 1
+            current_line += 1
+    assert checked > 60
+
+
+def test_every_chunk_is_used_by_some_key():
+    used = set()
+    for shading in ("flat", "gouraud", "phong"):
+        for lighting in ("lambert", "phong", "blinn_phong"):
+            for space in ("eye", "world"):
+                for att in ({"constant": 1, "linear": 0, "quadratic": 0}, {"constant": 1, "linear": 1, "quadratic": 0}):
+                    lights = [{"type": "directional"}, {"type": "point", "attenuation": att}, {"type": "spot"}]
+                    for stage in _sources(shading=shading, lighting=lighting, space=space, lights=lights):
+                        used.update(stage.sources)
+    on_disk = {f"chunks/{p.name}" for p in (shader_dir() / "chunks").glob("*.glsl")}
+    assert on_disk <= used, on_disk - used
