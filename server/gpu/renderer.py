@@ -93,6 +93,12 @@ class Renderer:
         return t
 
     def render(self, scene: Scene) -> RenderResult:
+        # Make this context current: a process may hold several (the tests do), and GL
+        # calls go to whichever was made current last.
+        with self.ctx:
+            return self._render(scene)
+
+    def _render(self, scene: Scene) -> RenderResult:
         ctx = self.ctx
         timings: dict[str, float] = {}
         t0 = time.perf_counter()
