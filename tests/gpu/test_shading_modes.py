@@ -15,8 +15,8 @@ POINT = [{"type": "point", "position": [3, 3, 4]}]
 @pytest.mark.parametrize("shading", ["flat", "gouraud", "phong"])
 @pytest.mark.parametrize("lighting", ["lambert", "phong", "blinn_phong"])
 def test_eye_and_world_space_agree(renderer, shading, lighting):
-    """SCENE.md: both spaces give the same image within 1/255 (measured: max 1, a
-    handful of pixels where float32 rounding differs)."""
+    """SCENE.md: both spaces give the same image within 1/255 (measured: identical for
+    flat, max 1 on at most 0.01 % of pixels otherwise, where float32 rounding differs)."""
     lights = POINT + [
         {"type": "spot", "position": [0, 2, 3], "direction": [0, -0.6, -1], "cutoff_deg": 25, "exponent": 3},
         {"type": "directional", "direction": [1, -0.5, -1], "diffuse": [0.2, 0.3, 0.2]},
@@ -72,7 +72,7 @@ def test_gouraud_differs_from_phong_at_low_subdivision(renderer):
 
 def test_gouraud_matches_exact_vertex_interpolation(renderer):
     """Against the float64 Gouraud reference (the equation at each vertex, barycentric
-    interpolation on the ray-cast triangles): measured max 1/255, RMS 0.03/255."""
+    interpolation on the ray-cast triangles): measured max 1/255, RMS 0.046/255."""
     s = scene(
         shading="gouraud",
         mesh={"primitive": "sphere", "subdivisions": 2},
@@ -112,8 +112,8 @@ def test_flat_is_one_colour_per_triangle(renderer):
 
 def test_non_uniform_scale_needs_the_inverse_transpose(renderer):
     """Scale [1, 2, 0.5]: the render matches the reference that transforms normals by
-    (M⁻¹)ᵀ (measured max 1/255) and is far from one that uses M itself (measured max
-    ~100/255), so the tolerance tells the two apart."""
+    (M⁻¹)ᵀ (measured max 1/255, RMS 0.11) and is far from one that uses M itself
+    (measured max 190/255, RMS 68/255), so the tolerance tells the two apart."""
     s = scene(
         model={"scale": [1, 2, 0.5], "rotate_deg": [0, 30, 20]},
         camera={"eye": [0, 0, 5]},
