@@ -30,7 +30,8 @@ def main(argv: list[str] | None = None) -> int:
 
     from server.app import create_app
 
-    uvicorn.run(create_app(settings), host=settings.host, port=settings.port, log_level="info")
+    # The service logs each request itself (JSON, with its request id): no uvicorn access log.
+    uvicorn.run(create_app(settings), host=settings.host, port=settings.port, access_log=False, log_config=None)
     return 0
 
 

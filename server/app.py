@@ -2,6 +2,8 @@
 
 from __future__ import annotations
 
+import logging
+import time
 import uuid
 from contextlib import asynccontextmanager
 from pathlib import Path
@@ -10,40 +12,71 @@ from fastapi import FastAPI, Request
 from fastapi.openapi.utils import get_openapi
 from fastapi.staticfiles import StaticFiles
 
-from server.api import errors, health, meta, render, shader
+from server import __version__
+from server.api import batch, errors, health, meta, render, shader
 from server.config import Settings, get_settings
+from server.logs import configure_logging, request_id_var
+from server.metrics import Metrics
+from server.png_cache import PngCache
+from server.render_service import RenderService
 from server.scene.schema import Scene
 from server.worker.pool import WorkerPool
 
 STATIC_DIR = Path(__file__).resolve().parents[1] / "static"
+access_log = logging.getLogger("shadeplay.access")
 
 
 def create_app(settings: Settings | None = None) -> FastAPI:
     settings = settings or get_settings()
+    configure_logging(settings.log_format, settings.log_level)
+    metrics = Metrics()
 
     @asynccontextmanager
     async def lifespan(app: FastAPI):
-        pool = WorkerPool(settings.workers, settings.render_timeout_s)
+        pool = WorkerPool(settings.workers, settings.render_timeout_s, settings.max_queue, metrics)
         await pool.start()
+        app.state.render_service = RenderService(pool, PngCache(settings.png_cache_bytes), metrics)
         app.state.pool = pool
         try:
             yield
         finally:
+            app.state.pool = None
             await pool.close()
 
-    app = FastAPI(title="shadeplay", version="0.1.0", lifespan=lifespan)
+    app = FastAPI(title="shadeplay", version=__version__, lifespan=lifespan)
     app.state.settings = settings
+    app.state.metrics = metrics
+    app.state.pool = None
     errors.install(app)
 
     @app.middleware("http")
-    async def request_id(request: Request, call_next):
-        rid = request.headers.get("x-request-id") or uuid.uuid4().hex
-        request.state.request_id = rid[:128]
-        response = await call_next(request)
-        response.headers["X-Request-Id"] = request.state.request_id
+    async def request_context(request: Request, call_next):
+        rid = (request.headers.get("x-request-id") or uuid.uuid4().hex)[:128]
+        request.state.request_id = rid
+        token = request_id_var.set(rid)
+        t0 = time.perf_counter()
+        try:
+            response = await call_next(request)
+        finally:
+            request_id_var.reset(token)
+        response.headers["X-Request-Id"] = rid
+        # The route template, not the path, keeps the label set small.
+        route = request.scope.get("route")
+        label = getattr(route, "path", None) or "unmatched"
+        metrics.requests.labels(request.method, label, str(response.status_code)).inc()
+        access_log.info(
+            "request",
+            extra={
+                "method": request.method,
+                "path": request.url.path,
+                "status": response.status_code,
+                "duration_ms": round((time.perf_counter() - t0) * 1e3, 3),
+                "request_id": rid,
+            },
+        )
         return response
 
-    for module in (render, shader, meta, health):
+    for module in (render, batch, shader, meta, health):
         app.include_router(module.router)
 
     def openapi() -> dict:

@@ -7,16 +7,33 @@ from typing import Annotated
 from fastapi import Depends, Request
 
 from server.config import Settings
+from server.errors import ShadeplayError
+from server.metrics import Metrics
+from server.render_service import RenderService
 from server.worker.pool import WorkerPool
 
 
 def get_pool(request: Request) -> WorkerPool:
-    return request.app.state.pool
+    pool = getattr(request.app.state, "pool", None)
+    if pool is None:
+        raise ShadeplayError("not_ready", "no render process is running yet", status=503, headers={"Retry-After": "1"})
+    return pool
+
+
+def get_renderer(request: Request) -> RenderService:
+    get_pool(request)
+    return request.app.state.render_service
 
 
 def get_app_settings(request: Request) -> Settings:
     return request.app.state.settings
 
 
+def get_metrics(request: Request) -> Metrics:
+    return request.app.state.metrics
+
+
 PoolDep = Annotated[WorkerPool, Depends(get_pool)]
+RenderDep = Annotated[RenderService, Depends(get_renderer)]
 SettingsDep = Annotated[Settings, Depends(get_app_settings)]
+MetricsDep = Annotated[Metrics, Depends(get_metrics)]

@@ -6,7 +6,8 @@ from fastapi import APIRouter, Request
 
 from server.api.deps import SettingsDep
 from server.api.render import SCENE_BODY
-from server.scene.parse import loads, parse_scene
+from server.api.body import read_json
+from server.scene.parse import parse_scene
 from server.shading.compose import program_source
 from server.shading.features import FeatureKey
 
@@ -15,7 +16,7 @@ router = APIRouter(tags=["shading"])
 
 @router.post("/v1/shader", openapi_extra=SCENE_BODY)
 async def shader(request: Request, settings: SettingsDep) -> dict:
-    scene = parse_scene(loads(await request.body()), settings)
+    scene = parse_scene(await read_json(request, settings.max_body_bytes), settings)
     key = FeatureKey.of(scene)
     vertex, fragment = program_source(key)
     return {

@@ -53,15 +53,27 @@ class SphereMesh(Strict):
     primitive: Literal["sphere"] = "sphere"
     subdivisions: Int = Field(5, ge=0, le=7, description="icosphere subdivision level")
 
+    @property
+    def face_count(self) -> int:
+        return 20 * 4**self.subdivisions
+
 
 class CubeMesh(Strict):
     primitive: Literal["cube"]
+
+    @property
+    def face_count(self) -> int:
+        return 12
 
 
 class PlaneMesh(Strict):
     primitive: Literal["plane"]
     # Extension: a grid, so that Gouraud shading under a point light has vertices to use.
     segments: Int = Field(16, ge=1, le=512, description="grid cells along each side")
+
+    @property
+    def face_count(self) -> int:
+        return 2 * self.segments**2
 
 
 class TorusMesh(Strict):
@@ -71,6 +83,10 @@ class TorusMesh(Strict):
     minor_radius: FiniteFloat = Field(0.3, gt=0, le=100)
     major_sections: Int = Field(64, ge=3, le=1024)
     minor_sections: Int = Field(32, ge=3, le=1024)
+
+    @property
+    def face_count(self) -> int:
+        return 2 * self.major_sections * self.minor_sections
 
 
 Mesh = Annotated[Union[SphereMesh, CubeMesh, PlaneMesh, TorusMesh], Field(discriminator="primitive")]
@@ -235,6 +251,23 @@ class Scene(Strict):
             limit = limits.max_width if info.field_name == "width" else limits.max_height
             if v > limit:
                 raise ValueError(f"{info.field_name} {v} is over the limit of {limit} pixels")
+        return v
+
+    @field_validator("height")
+    @classmethod
+    def _pixels_within_limit(cls, v: int, info: ValidationInfo) -> int:
+        limits = (info.context or {}).get("limits")
+        width = info.data.get("width")
+        if limits is not None and width is not None and width * v > limits.max_pixels:
+            raise ValueError(f"width × height = {width * v} pixels is over the limit of {limits.max_pixels}")
+        return v
+
+    @field_validator("mesh")
+    @classmethod
+    def _faces_within_limit(cls, v, info: ValidationInfo):
+        limits = (info.context or {}).get("limits")
+        if limits is not None and v.face_count > limits.max_mesh_faces:
+            raise ValueError(f"the mesh has {v.face_count} triangles, over the limit of {limits.max_mesh_faces}")
         return v
 
     @field_validator("lights")

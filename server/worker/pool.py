@@ -2,12 +2,15 @@
 
 A job that runs past the timeout is killed with its process, and a fresh process takes
 its place; so does a process that dies.  Either way the other workers keep serving.
+Jobs wait for a free process in a bounded queue: past ``max_queue`` waiting jobs the
+next is refused at once (503 with Retry-After) instead of piling up in memory.
 """
 
 from __future__ import annotations
 
 import asyncio
 import logging
+import math
 import multiprocessing as mp
 import time
 from concurrent.futures import ThreadPoolExecutor
@@ -15,6 +18,7 @@ from dataclasses import dataclass
 from typing import Any
 
 from server.errors import RenderFailed, ShadeplayError
+from server.metrics import Metrics
 from server.worker.process import worker_main
 
 log = logging.getLogger("shadeplay.pool")
@@ -23,6 +27,9 @@ log = logging.getLogger("shadeplay.pool")
 # context must never be shared across a fork.
 _MP = mp.get_context("spawn")
 STARTUP_TIMEOUT_S = 120.0
+# Rendered by each new process before it serves: compiles and JIT-links the default
+# program, and proves the context draws (what /readyz waits for).
+WARMUP_SCENE = {"width": 16, "height": 16, "msaa": 0}
 
 
 class _Worker:
@@ -30,6 +37,7 @@ class _Worker:
         self.index = index
         self.conn, child = _MP.Pipe(duplex=True)
         self.process = _MP.Process(target=worker_main, args=(child,), name=f"shadeplay-render-{index}", daemon=True)
+        self.started = time.perf_counter()
         self.process.start()
         child.close()
         self.info: dict | None = None
@@ -41,6 +49,9 @@ class _Worker:
         if message[0] != "ready":
             raise RenderFailed(f"a render process could not create its GL context: {message[1]}")
         self.info = message[1]
+        reply = self.call(("render", WARMUP_SCENE, None), STARTUP_TIMEOUT_S)
+        if reply[0] != "ok":
+            raise RenderFailed(f"a new render process failed its first render: {reply}")
         return self.info
 
     def call(self, message: tuple, timeout: float) -> tuple:
@@ -64,20 +75,30 @@ class RenderOutput:
 
 
 class WorkerPool:
-    def __init__(self, size: int, render_timeout_s: float) -> None:
+    def __init__(self, size: int, render_timeout_s: float, max_queue: int = 64, metrics: Metrics | None = None) -> None:
         self.size = size
         self.render_timeout_s = render_timeout_s
-        self._executor = ThreadPoolExecutor(max_workers=size + 1, thread_name_prefix="shadeplay-pool")
+        self.max_queue = max_queue
+        self.metrics = metrics or Metrics()
+        self._executor = ThreadPoolExecutor(max_workers=size + 2, thread_name_prefix="shadeplay-pool")
         self._idle: asyncio.Queue[_Worker] | None = None
         self._workers: set[_Worker] = set()
         self._next_index = 0
+        self._closing = False
+        self.waiting = 0
         self.gl_info: dict | None = None
         self.restarts = 0
-        self.rendered = 0
+        self.rendered = 0  # renders completed, warm-ups included
+        self.last_start_s: float | None = None
+        self._job_s = 0.05  # moving average of one job, for Retry-After
 
     async def start(self) -> None:
         self._idle = asyncio.Queue()
         await asyncio.gather(*(self._add_worker() for _ in range(self.size)))
+
+    @property
+    def pids(self) -> list[int]:
+        return [w.process.pid for w in self._workers if w.process.pid is not None]
 
     async def _add_worker(self) -> None:
         loop = asyncio.get_running_loop()
@@ -90,40 +111,74 @@ class WorkerPool:
             self._workers.discard(worker)
             worker.kill()
             raise
+        self.last_start_s = time.perf_counter() - worker.started
+        self.metrics.worker_start.observe(self.last_start_s)
         self.gl_info = info
+        self.rendered += 1
         self._idle.put_nowait(worker)
+        self.metrics.workers_ready.set(len(self._workers))
 
-    def _replace(self, worker: _Worker) -> None:
+    def _replace(self, worker: _Worker, reason: str) -> None:
         self._workers.discard(worker)
         worker.kill()
         self.restarts += 1
+        self.metrics.worker_restarts.labels(reason).inc()
+        self.metrics.workers_ready.set(len(self._workers))
+        if self._closing:
+            return
         task = asyncio.get_running_loop().create_task(self._add_worker())
         task.add_done_callback(lambda t: t.exception() and log.error("respawn failed: %s", t.exception()))
 
+    def _retry_after_s(self) -> int:
+        return max(1, math.ceil((self.waiting + 1) / self.size * self._job_s))
+
     async def _call(self, message: tuple) -> tuple[tuple, float]:
+        if self._idle is None or self._closing:
+            raise ShadeplayError("not_ready", "the service is starting or stopping", status=503, headers={"Retry-After": "1"})
+        if self._idle.empty() and self.waiting >= self.max_queue:
+            self.metrics.rejected.labels("queue_full").inc()
+            raise ShadeplayError(
+                "queue_full",
+                f"all {self.size} render processes are busy and {self.waiting} jobs are waiting "
+                f"(the limit, SHADEPLAY_MAX_QUEUE, is {self.max_queue}); retry shortly",
+                status=503,
+                headers={"Retry-After": str(self._retry_after_s())},
+            )
         loop = asyncio.get_running_loop()
         t0 = time.perf_counter()
-        worker = await self._idle.get()
-        queue_ms = (time.perf_counter() - t0) * 1e3
+        self.waiting += 1
+        self.metrics.queue_depth.set(self.waiting)
+        try:
+            worker = await self._idle.get()
+            while not worker.process.is_alive():  # died while idle: replace it, take the next
+                log.error("render process %d died while idle", worker.index)
+                self._replace(worker, "crash")
+                worker = await self._idle.get()
+        finally:
+            self.waiting -= 1
+            self.metrics.queue_depth.set(self.waiting)
+        t1 = time.perf_counter()
         try:
             reply = await loop.run_in_executor(self._executor, worker.call, message, self.render_timeout_s)
         except TimeoutError:
-            log.warning("render %d ran past %.1f s: killing it", worker.index, self.render_timeout_s)
-            self._replace(worker)
+            log.warning("render process %d ran past %.1f s: killing it", worker.index, self.render_timeout_s)
+            self._replace(worker, "timeout")
             raise ShadeplayError(
                 "render_timeout",
-                f"the render took longer than the limit of {self.render_timeout_s:g} s and was stopped",
+                f"the render took longer than the limit of {self.render_timeout_s:g} s "
+                "(SHADEPLAY_RENDER_TIMEOUT_S) and was stopped",
                 status=504,
             ) from None
-        except (EOFError, OSError, BrokenPipeError):
+        except (EOFError, OSError):
             log.error("render process %d died during a job", worker.index)
-            self._replace(worker)
+            self._replace(worker, "crash")
             raise RenderFailed("the render process died while rendering; it has been replaced") from None
+        self._job_s = 0.8 * self._job_s + 0.2 * (time.perf_counter() - t1)
         self._idle.put_nowait(worker)
-        return reply, queue_ms
+        return reply, (t1 - t0) * 1e3
 
-    async def render(self, scene_dict: dict) -> RenderOutput:
-        reply, queue_ms = await self._call(("render", scene_dict))
+    async def render(self, scene_dict: dict, debug: dict | None = None) -> RenderOutput:
+        reply, queue_ms = await self._call(("render", scene_dict, debug))
         if reply[0] == "ok":
             self.rendered += 1
             return RenderOutput(reply[1], reply[2], queue_ms)
@@ -137,15 +192,16 @@ class WorkerPool:
         return reply[1]
 
     async def close(self) -> None:
-        """Let running jobs finish (each holds its worker), then stop every process."""
+        """Let running jobs finish (each holds its worker until done), then stop every process."""
         if self._idle is None:
             return
+        self._closing = True
         loop = asyncio.get_running_loop()
         deadline = time.monotonic() + self.render_timeout_s
         stopped = 0
         while stopped < len(self._workers) and time.monotonic() < deadline:
             try:
-                worker = await asyncio.wait_for(self._idle.get(), timeout=max(0.0, deadline - time.monotonic()))
+                worker = await asyncio.wait_for(self._idle.get(), timeout=max(0.01, deadline - time.monotonic()))
             except asyncio.TimeoutError:
                 break
             try:
@@ -157,4 +213,5 @@ class WorkerPool:
             await loop.run_in_executor(self._executor, worker.process.join, 5)
             worker.kill()
         self._workers.clear()
+        self.metrics.workers_ready.set(0)
         self._executor.shutdown(wait=False)

@@ -1,6 +1,6 @@
 """The body of one render process: it owns an EGL context and answers jobs over a pipe.
 
-Messages in:  ("render", scene_dict) · ("info",) · ("stop",)
+Messages in:  ("render", scene_dict, debug | None) · ("info",) · ("stop",)
 Messages out: ("ready", gl_info) once, then per job
               ("ok", png_bytes, meta) · ("info", gl_info) · ("error", type, message)
 
@@ -10,6 +10,8 @@ The render process never parses HTTP; the web process never touches GL.
 from __future__ import annotations
 
 import logging
+import os
+import signal
 import time
 import traceback
 from multiprocessing.connection import Connection
@@ -44,6 +46,13 @@ def worker_main(conn: Connection) -> None:
         if kind != "render":
             conn.send(("error", "internal_error", f"unknown job {kind!r}"))
             continue
+        debug = message[2] if len(message) > 2 else None
+        if debug:
+            # Test-only hooks; the web process sends them only when SHADEPLAY_TEST_HOOKS is on.
+            if debug.get("crash"):
+                os.kill(os.getpid(), signal.SIGKILL)
+            if debug.get("sleep_s"):
+                time.sleep(float(debug["sleep_s"]))
         try:
             scene = Scene.model_validate(message[1])
             result = renderer.render(scene)

@@ -48,17 +48,14 @@ def test_server_timing_has_every_phase(client):
 
 
 def test_second_request_of_a_key_uses_the_cached_program(client):
-    body = {"width": 48, "height": 48, "shading": "gouraud", "lighting": "phong", "lights": [{"type": "spot"}] * 3}
-    states = set()
-    for _ in range(4):  # two workers: each compiles at most once
-        states.add(_post(client, "/v1/render", body).headers["x-shadeplay-program"])
-    assert "cached" in states
-
-
-def test_same_scene_same_bytes(client):
-    body = {"width": 80, "height": 60, "lights": [{"type": "directional"}]}
-    images = {_post(client, "/v1/render", body).content for _ in range(4)}
-    assert len(images) == 1
+    states = []
+    for i in range(4):  # two workers: each compiles at most once; other colours, same key
+        body = {"width": 48, "height": 48, "shading": "gouraud", "lighting": "phong",
+                "lights": [{"type": "spot", "diffuse": [1, i / 4, 0]}] * 3}
+        r = _post(client, "/v1/render", body)
+        assert r.headers["x-shadeplay-cache"] == "miss"
+        states.append(r.headers["x-shadeplay-program"])
+    assert states.count("compiled") <= 2 and "cached" in states
 
 
 @pytest.mark.parametrize("name, body, loc", REJECTIONS, ids=[r[0] for r in REJECTIONS])

@@ -1,0 +1,92 @@
+"""POST /v1/render/batch: up to SHADEPLAY_MAX_BATCH scenes -> one ZIP of PNGs + manifest.json.
+
+Each scene stands alone: an invalid or failed scene gets its error in the manifest and the
+others are still rendered, in parallel across the render processes.
+"""
+
+from __future__ import annotations
+
+import asyncio
+import io
+import json
+import zipfile
+
+from fastapi import APIRouter, Request, Response
+
+from server.api.body import read_json
+from server.api.deps import RenderDep, SettingsDep
+from server.errors import RenderFailed, ShadeplayError
+from server.scene.parse import parse_scene
+
+router = APIRouter(tags=["render"])
+
+BATCH_BODY = {
+    "requestBody": {
+        "required": True,
+        "content": {
+            "application/json": {
+                "schema": {
+                    "type": "object",
+                    "required": ["scenes"],
+                    "additionalProperties": False,
+                    "properties": {"scenes": {"type": "array", "items": {"$ref": "#/components/schemas/Scene"}}},
+                }
+            }
+        },
+    }
+}
+
+
+@router.post(
+    "/v1/render/batch",
+    openapi_extra=BATCH_BODY,
+    response_class=Response,
+    responses={200: {"content": {"application/zip": {}}, "description": "NNN.png per scene and manifest.json"}},
+)
+async def render_batch(request: Request, renderer: RenderDep, settings: SettingsDep) -> Response:
+    body = await read_json(request, settings.max_body_bytes)
+    if not isinstance(body, dict) or set(body) != {"scenes"} or not isinstance(body["scenes"], list):
+        raise ShadeplayError("validation_error", 'a batch is {"scenes": [scene, ...]}', loc=["scenes"])
+    scenes = body["scenes"]
+    if not scenes:
+        raise ShadeplayError("validation_error", "scenes: a batch needs at least one scene", loc=["scenes"])
+    if len(scenes) > settings.max_batch:
+        raise ShadeplayError(
+            "validation_error",
+            f"scenes: {len(scenes)} scenes is over the limit of {settings.max_batch} (SHADEPLAY_MAX_BATCH)",
+            loc=["scenes"],
+        )
+
+    # As many at a time as there are render processes: a batch shares the queue fairly.
+    gate = asyncio.Semaphore(renderer.pool.size)
+
+    async def one(index: int, data) -> dict:
+        entry: dict = {"index": index}
+        try:
+            scene = parse_scene(data, settings, prefix=("scenes", index))
+            async with gate:
+                out = await renderer.render(scene)
+        except ShadeplayError as exc:
+            return entry | {"status": exc.status, "error": exc.to_dict()}
+        except RenderFailed as exc:
+            return entry | {"status": 502, "error": {"type": "render_failed", "message": str(exc)}}
+        return entry | {"status": 200, "file": f"{index:03d}.png", "etag": out.etag, "png": out.png}
+
+    results = await asyncio.gather(*(one(i, s) for i, s in enumerate(scenes)))
+    buf = io.BytesIO()
+    with zipfile.ZipFile(buf, "w", compression=zipfile.ZIP_STORED) as zf:  # PNGs are compressed already
+        for r in results:
+            if "png" in r:
+                zf.writestr(r["file"], r.pop("png"))
+        manifest = {
+            "count": len(results),
+            "ok": sum(r["status"] == 200 for r in results),
+            "failed": sum(r["status"] != 200 for r in results),
+            "results": results,
+        }
+        zf.writestr("manifest.json", json.dumps(manifest, indent=1))
+    return Response(
+        buf.getvalue(),
+        media_type="application/zip",
+        headers={"Content-Disposition": 'attachment; filename="renders.zip"', "X-Shadeplay-Failed": str(manifest["failed"])},
+    )
