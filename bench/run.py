@@ -70,7 +70,8 @@ def bench_service(scenes: dict, repeats: int) -> dict[str, dict[str, list[float]
     import httpx2 as httpx
 
     port = _free_port()
-    env = dict(os.environ, SHADEPLAY_WORKERS="1")
+    # The PNG cache is off so every request renders; If-None-Match is timed on its own.
+    env = dict(os.environ, SHADEPLAY_WORKERS="1", SHADEPLAY_PNG_CACHE_BYTES="0", SHADEPLAY_LOG_LEVEL="WARNING")
     proc = subprocess.Popen(
         [sys.executable, "-m", "server", "--port", str(port), "--workers", "1"],
         cwd=ROOT,
@@ -88,13 +89,18 @@ def bench_service(scenes: dict, repeats: int) -> dict[str, dict[str, list[float]
                 except httpx.TransportError:
                     time.sleep(0.1)
             for name, body in scenes.items():
-                c.post("/v1/render", json=body).raise_for_status()
-                wall = []
+                etag = c.post("/v1/render", json=body).headers["etag"]
+                wall, revalidate = [], []
                 for _ in range(repeats):
                     t0 = time.perf_counter()
                     c.post("/v1/render", json=body).raise_for_status()
                     wall.append((time.perf_counter() - t0) * 1e3)
+                for _ in range(repeats):
+                    t0 = time.perf_counter()
+                    assert c.post("/v1/render", json=body, headers={"If-None-Match": etag}).status_code == 304
+                    revalidate.append((time.perf_counter() - t0) * 1e3)
                 results[name] = {"total": wall}
+                results[name + ":304"] = {"total": revalidate}
     finally:
         proc.terminate()
         proc.wait(30)
@@ -148,6 +154,7 @@ def main() -> None:
             "inproc": bench_inproc(s, args.repeats),
             "floor": run_floor(s, args.repeats),
             "service": service[name],
+            "service 304": service[name + ":304"],
             "pyrender": bench_pyrender(body, args.repeats) if "msaa0" in name or "sphere7" in name else None,
         }
         report["scenes"][name] = row
@@ -164,7 +171,7 @@ def markdown(report: dict) -> str:
     lines.append("|---|---|---:|---:|---:|---:|---:|")
     for name, row in report["scenes"].items():
         floor = med(row["floor"]["total"])
-        for run in ("service", "inproc", "floor", "pyrender"):
+        for run in ("service", "service 304", "inproc", "floor", "pyrender"):
             r = row.get(run)
             if not r:
                 continue
@@ -175,7 +182,12 @@ def markdown(report: dict) -> str:
             lines.append(
                 f"| {name} | {run} | {total:.1f} | {draw} | {readback} | {part('encode')} | {total / floor:.2f} |"
             )
-    lines += ["", "¹ pyrender's render() draws and reads back in one call.", ""]
+    lines += [
+        "",
+        "¹ pyrender's render() draws and reads back in one call.  `service 304`: the same POST",
+        "with `If-None-Match` set to the ETag, answered without a render.",
+        "",
+    ]
     lines.append("| PNG zlib level | median ms | bytes |")
     lines.append("|---:|---:|---:|")
     for p in report["png"]:
