@@ -45,4 +45,11 @@ REJECTIONS = [
     ("string as a number", {"camera": {"near": "0.1"}}, ["camera", "near"]),
     ("vector of two", {"camera": {"eye": [0, 3]}}, ["camera", "eye", 2]),
     ("negative attenuation", {"lights": [{"type": "point", "attenuation": {"linear": -1}}]}, ["lights", 0, "attenuation", "linear"]),
+    ("cel settings without cel lighting", {"lighting": "phong", "cel": {"bands": 3}}, ["cel"]),
+    ("cel table and bands", {"lighting": "cel", "cel": {"bands": 3, "table": [[1, 0, 0]]}}, ["cel"]),
+    ("cel empty table", {"lighting": "cel", "cel": {"table": []}}, ["cel", "table"]),
+    ("cel outline width 0", {"lighting": "cel", "cel": {"outline": {"width_px": 0}}}, ["cel", "outline", "width_px"]),
+    ("roughness over 1", {"lighting": "ggx", "material": {"roughness": 1.5}}, ["material", "roughness"]),
+    ("negative metallic", {"material": {"metallic": -0.1}}, ["material", "metallic"]),
+    ("unknown lighting", {"lighting": "oren_nayar"}, ["lighting"]),
 ]

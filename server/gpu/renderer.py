@@ -19,7 +19,9 @@ from server.gpu.meshes import MeshCache
 from server.gpu.uniforms import scene_uniforms, write_uniforms
 from server.scene.schema import Scene
 from server.shading.cache import ProgramCache
-from server.shading.features import FeatureKey
+from server.shading.features import FeatureKey, OutlineKey
+
+TOON_LUT_UNIT = 0
 
 
 @dataclass
@@ -62,6 +64,23 @@ class Renderer:
         self.meshes = MeshCache(self.ctx)
         self._vaos: OrderedDict[tuple, moderngl.VertexArray] = OrderedDict()
         self._targets: OrderedDict[tuple, _Targets] = OrderedDict()
+        self._toon_luts: OrderedDict[tuple, moderngl.Texture] = OrderedDict()
+
+    def _toon_lut(self, table) -> moderngl.Texture:
+        """The cel colour table as an N×1 float texture, nearest and clamped (made once per table)."""
+        key = tuple(tuple(c) for c in table)
+        tex = self._toon_luts.get(key)
+        if tex is None:
+            data = np.asarray(key, dtype="f4")
+            tex = self.ctx.texture((len(key), 1), 3, data.tobytes(), dtype="f4")
+            tex.filter = (moderngl.NEAREST, moderngl.NEAREST)
+            tex.repeat_x = tex.repeat_y = False  # clamp to edge
+            self._toon_luts[key] = tex
+            while len(self._toon_luts) > 16:
+                self._toon_luts.popitem(last=False)[1].release()
+        else:
+            self._toon_luts.move_to_end(key)
+        return tex
 
     def _vertex_array(self, key: FeatureKey, program, mesh_key, gpu_mesh) -> moderngl.VertexArray:
         vao_key = (key, mesh_key)
@@ -104,12 +123,21 @@ class Renderer:
         t0 = time.perf_counter()
         key = FeatureKey.of(scene)
         program, compiled = self.programs.get(key)
+
+        outline = None
+        if key.outline:
+            outline, outline_compiled = self.programs.get(OutlineKey())
+            compiled = compiled or outline_compiled
         t1 = time.perf_counter()
         timings["compile"] = (t1 - t0) * 1e3
 
         mesh_key, gpu_mesh = self.meshes.get(scene.mesh, flat=scene.shading == "flat")
         vao = self._vertex_array(key, program, mesh_key, gpu_mesh)
-        write_uniforms(program, scene_uniforms(scene))
+        uniforms = scene_uniforms(scene)
+        write_uniforms(program, uniforms)
+        if scene.lighting == "cel":
+            self._toon_lut(scene.cel.table).use(location=TOON_LUT_UNIT)
+            program["u_toon_lut"].value = TOON_LUT_UNIT
 
         # llvmpipe offers 4 samples at most; a request for more gets the most there is.
         samples = min(scene.msaa, self.info["max_samples"])
@@ -119,6 +147,20 @@ class Renderer:
         ctx.enable_only(moderngl.DEPTH_TEST)
         r, g, b = (min(c, 1.0) for c in scene.background)
         targets.fbo.clear(r, g, b, 0.0, depth=1.0)
+        if outline is not None:
+            # The inverted hull first: back faces only, pushed out; the lit mesh then covers
+            # all of it but the rim beyond the silhouette.
+            hull_key, hull_mesh = self.meshes.get(scene.mesh, flat=False)
+            write_uniforms(outline, uniforms)
+            ctx.enable(moderngl.CULL_FACE)
+            # A mirroring model matrix (negative determinant) turns the winding around.
+            mirrored = np.linalg.det(np.asarray(uniforms["u_model"])[:3, :3]) < 0
+            ctx.front_face = "cw" if mirrored else "ccw"
+            ctx.cull_face = "front"
+            self._vertex_array(OutlineKey(), outline, hull_key, hull_mesh).render(
+                moderngl.TRIANGLES, vertices=hull_mesh.vertex_count
+            )
+            ctx.disable(moderngl.CULL_FACE)
         vao.render(moderngl.TRIANGLES, vertices=gpu_mesh.vertex_count)
         if targets.resolved is not None:
             ctx.copy_framebuffer(targets.resolved, targets.fbo)

@@ -15,6 +15,29 @@ from server.geometry.transforms import look_at, model_matrix, normal_matrix, per
 from server.scene.schema import DirectionalLight, PointLight, Scene, SpotLight
 
 
+# Filament's floor for perceptual roughness at float32 ("highp"): alpha = 0.045² keeps
+# alpha² ≈ 4.1e-6, so D_GGX stays ≤ 1/(pi alpha²) ≈ 7.8e4 and its denominator never flushes.
+MIN_ROUGHNESS = 0.045
+
+
+def specular_normalization(lighting: str, n: float) -> float:
+    if lighting == "normalized_phong":
+        return (n + 2.0) / (2.0 * math.pi)
+    if lighting == "normalized_blinn_phong":
+        return (n + 2.0) * (n + 4.0) / (8.0 * math.pi * (2.0 ** (-n / 2.0) + n))
+    raise ValueError(lighting)
+
+
+def pbr_material(material) -> dict[str, object]:
+    base = np.asarray(material.diffuse, dtype=np.float64)
+    m = material.metallic
+    if material.f0 is not None:
+        f0 = np.asarray(material.f0, dtype=np.float64)
+    else:
+        f0 = 0.16 * material.reflectance**2 * (1.0 - m) + base * m
+    return {"diffuse_color": (1.0 - m) * base, "f0": f0, "alpha": max(material.roughness, MIN_ROUGHNESS) ** 2}
+
+
 def _unit(v) -> np.ndarray:
     v = np.asarray(v, dtype=np.float64)
     return v / np.linalg.norm(v)
@@ -48,10 +71,21 @@ def scene_uniforms(scene: Scene) -> dict[str, object]:
         "u_lighting_to_clip": lighting_to_clip,
         "u_eye": np.asarray(cam.eye, dtype=np.float64),
         "u_material.ambient": scene.material.ambient,
-        "u_material.diffuse": scene.material.diffuse,
-        "u_material.specular": scene.material.specular,
-        "u_material.shininess": scene.material.shininess,
     }
+    if scene.lighting == "ggx":
+        u.update({f"u_material.{k}": v for k, v in pbr_material(scene.material).items()})
+    elif scene.lighting == "cel":
+        u["u_toon_exponent"] = scene.cel.exponent
+        if scene.cel.outline is not None:
+            u["u_viewport"] = (scene.width, scene.height)
+            u["u_outline_width_px"] = scene.cel.outline.width_px
+            u["u_outline_color"] = scene.cel.outline.color
+    else:
+        u["u_material.diffuse"] = scene.material.diffuse
+        u["u_material.specular"] = scene.material.specular
+        u["u_material.shininess"] = scene.material.shininess
+        if scene.lighting.startswith("normalized_"):
+            u["u_specular_normalization"] = specular_normalization(scene.lighting, scene.material.shininess)
     counts = {"directional": 0, "point": 0, "spot": 0}
     for light in scene.lights:
         kind = light.type

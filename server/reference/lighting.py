@@ -9,6 +9,8 @@ import math
 
 import numpy as np
 
+from server.reference.brdf import blinn_lobe, cel_color, ggx_material, ggx_specular, normalization, phong_lobe
+
 
 def _unit(v: np.ndarray) -> np.ndarray:
     return v / np.linalg.norm(v, axis=-1, keepdims=True)
@@ -48,10 +50,34 @@ def specular(lighting: str, n: np.ndarray, l: np.ndarray, v: np.ndarray, shinine
     return np.where(n_dot_l > 0.0, np.power(base, shininess), 0.0)
 
 
+def direct(scene, n: np.ndarray, l: np.ndarray, v: np.ndarray, idif: np.ndarray, ispec: np.ndarray) -> np.ndarray:
+    """One light's reflected colour before f_a·f_spot, per the scene's lighting model."""
+    mat = scene.material
+    kd, ks = np.asarray(mat.diffuse, dtype=np.float64), np.asarray(mat.specular, dtype=np.float64)
+    n_dot_l = _dot(n, l)
+    cos = np.maximum(n_dot_l, 0.0)[..., None]
+    model = scene.lighting
+    if model in ("lambert", "phong", "blinn_phong"):
+        spec = specular(model, n, l, v, mat.shininess)
+        return kd * idif * cos + ks * ispec * spec[..., None]
+    if model in ("normalized_phong", "normalized_blinn_phong"):
+        lobe = (phong_lobe if model == "normalized_phong" else blinn_lobe)(n, l, v, mat.shininess)
+        c = normalization(model, mat.shininess)
+        return (kd / math.pi * idif + ks * ispec * (c * lobe)[..., None]) * cos
+    if model == "ggx":
+        diffuse_color, f0, alpha = ggx_material(mat)
+        spec = ggx_specular(n, l, v, alpha, f0)
+        return np.where(cos > 0, (diffuse_color / math.pi * idif + spec * ispec) * cos, 0.0)
+    if model == "cel":
+        tc = np.power(np.maximum(n_dot_l, 0.0), scene.cel.exponent)
+        return cel_color(np.asarray(scene.cel.table, dtype=np.float64), tc, scene.cel.gradient) * idif
+    raise ValueError(f"no reference for lighting {model!r}")
+
+
 def shade(scene, p: np.ndarray, n: np.ndarray) -> np.ndarray:
     """Colour (..., 3), clamped to [0, 1], at world points ``p`` with unit normals ``n``."""
     mat = scene.material
-    ka, kd, ks = (np.asarray(c, dtype=np.float64) for c in (mat.ambient, mat.diffuse, mat.specular))
+    ka = np.asarray(mat.ambient, dtype=np.float64)
     v = _unit(np.asarray(scene.camera.eye, dtype=np.float64) - p)
     total = np.zeros(p.shape[:-1] + (3,))
     for light in scene.lights:
@@ -69,7 +95,5 @@ def shade(scene, p: np.ndarray, n: np.ndarray) -> np.ndarray:
             if light.type == "spot":
                 axis = _unit(np.asarray(light.direction, dtype=np.float64))
                 factor = factor * spot_factor(_dot(-l, axis), light.cutoff_deg, light.exponent)
-        diffuse = np.maximum(_dot(n, l), 0.0)
-        spec = specular(scene.lighting, n, l, v, mat.shininess)
-        total += ka * ia + factor[..., None] * (kd * idif * diffuse[..., None] + ks * ispec * spec[..., None])
+        total += ka * ia + factor[..., None] * direct(scene, n, l, v, idif, ispec)
     return np.clip(total, 0.0, 1.0)

@@ -20,6 +20,7 @@ class ReferenceImage:
     face: np.ndarray | None = None  # (H, W) triangle index, -1 for none (mesh geometry)
     bary: np.ndarray | None = None  # (H, W, 3) barycentrics in that triangle
     points: np.ndarray | None = None  # (H, W, 3) world position of the hit
+    normals: np.ndarray | None = None  # (H, W, 3) unit world normal there (analytic geometry)
 
     def quantized(self) -> np.ndarray:
         """8-bit output as SCENE.md defines it: round(255 · c)."""
@@ -34,7 +35,7 @@ def _analytic(scene, normal_rule: str) -> ReferenceImage:
     normals = normals_to_world(scene.model, obj, normal_rule)
     color = shade(scene, world, normals)
     bg = np.minimum(np.asarray(scene.background, dtype=np.float64), 1.0)
-    return ReferenceImage(np.where(hit[..., None], color, bg), hit, points=world)
+    return ReferenceImage(np.where(hit[..., None], color, bg), hit, points=world, normals=normals)
 
 
 def _mesh(scene, normal_rule: str) -> ReferenceImage:

@@ -16,7 +16,16 @@ from pydantic import ValidationError
 from server.config import Settings, get_settings
 from server.errors import ShadeplayError
 from server.scene.presets import MATERIAL_PRESETS
-from server.scene.schema import Material, Scene
+from server.scene.schema import (
+    LECTURE_TOON_TABLE,
+    PHYSICAL_MODELS,
+    Attenuation,
+    Cel,
+    Material,
+    PointLight,
+    Scene,
+    SpotLight,
+)
 
 _LIGHT_TAGS = {"directional", "point", "spot"}
 _MESH_TAGS = {"sphere", "cube", "plane", "torus"}
@@ -86,9 +95,42 @@ def resolve_material(material: Material) -> Material:
     return Material(**values)
 
 
+INVERSE_SQUARE = Attenuation(constant=0.0, linear=0.0, quadratic=1.0)
+
+
+def resolve_cel(scene: Scene, material: Material) -> Cel | None:
+    """The cel settings with the table spelled out (the lecture's reds by default)."""
+    if scene.lighting != "cel":
+        return None
+    cel = scene.cel or Cel()
+    if cel.bands is not None:
+        n = cel.bands
+        table = [tuple(c * (i + 1) / n for c in material.diffuse) for i in range(n)]
+    else:
+        table = cel.table if cel.table is not None else [tuple(c) for c in LECTURE_TOON_TABLE]
+    return cel.model_copy(update={"table": [tuple(c) for c in table], "bands": None})
+
+
+def resolve_lights(scene: Scene) -> list:
+    """With the physically based models a point or spot light's colour is a radiant
+    intensity, so a light that does not set its attenuation falls off as 1/d²."""
+    if scene.lighting not in PHYSICAL_MODELS:
+        return list(scene.lights)
+    out = []
+    for light in scene.lights:
+        if isinstance(light, (PointLight, SpotLight)) and "attenuation" not in light.model_fields_set:
+            light = light.model_copy(update={"attenuation": INVERSE_SQUARE})
+            light.model_fields_set.add("attenuation")
+        out.append(light)
+    return out
+
+
 def canonical(scene: Scene) -> Scene:
     """Defaults filled and presets resolved: two scenes that render alike compare equal."""
-    return scene.model_copy(update={"material": resolve_material(scene.material)})
+    material = resolve_material(scene.material)
+    return scene.model_copy(
+        update={"material": material, "cel": resolve_cel(scene, material), "lights": resolve_lights(scene)}
+    )
 
 
 def canonical_json(scene: Scene) -> str:

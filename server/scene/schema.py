@@ -27,6 +27,7 @@ from server.scene.presets import MATERIAL_PRESETS
 FiniteFloat = Annotated[float, AllowInfNan(False), StrictMode()]
 NonNegative = Annotated[FiniteFloat, Field(ge=0)]
 Int = Annotated[int, StrictMode()]
+Unit = Annotated[FiniteFloat, Field(ge=0, le=1)]
 Vec3 = tuple[FiniteFloat, FiniteFloat, FiniteFloat]
 # Linear RGB; components may exceed 1 (a bright light) but never go below 0.
 Color = tuple[NonNegative, NonNegative, NonNegative]
@@ -157,6 +158,11 @@ class Material(Strict):
     diffuse: Color = (0.5, 0.2, 0.7)
     specular: Color = (0.7, 0.7, 0.7)
     shininess: NonNegative = 200.0
+    # For lighting "ggx" (Filament's parametrisation); other models ignore them.
+    roughness: Unit = Field(0.5, description="perceptual roughness; alpha = roughness², floored at 0.045")
+    metallic: Unit = 0.0
+    reflectance: Unit = Field(0.5, description="dielectric f0 = 0.16 · reflectance²")
+    f0: tuple[Unit, Unit, Unit] | None = Field(None, description="explicit f0, overriding metallic/reflectance")
 
     @field_validator("preset")
     @classmethod
@@ -221,7 +227,40 @@ class SpotLight(LightBase):
 Light = Annotated[Union[DirectionalLight, PointLight, SpotLight], Field(discriminator="type")]
 
 
+# --- cel shading ---------------------------------------------------------------
+
+# The lecture's colour table: the bytes 0x44, 0x88, 0xCC, 0xFF of red.
+LECTURE_TOON_TABLE = ((68 / 255, 0.0, 0.0), (136 / 255, 0.0, 0.0), (204 / 255, 0.0, 0.0), (1.0, 0.0, 0.0))
+
+
+class Outline(Strict):
+    """Border detection by an inverted hull: back faces pushed out by width_px pixels."""
+
+    width_px: FiniteFloat = Field(2.0, gt=0, le=64)
+    color: Color = (0.0, 0.0, 0.0)
+
+
+class Cel(Strict):
+    """Quantised lighting: pow(max(N·L, 0), exponent) indexes a colour table (nearest)."""
+
+    table: list[Color] | None = Field(None, min_length=1, max_length=256)
+    bands: Int | None = Field(None, ge=1, le=256, description="a table of k_d · (i + 1) / bands")
+    exponent: NonNegative = 5.0
+    gradient: bool = Field(True, description="multiply by tc · 0.8 + 0.2, the lecture's enhancement")
+    outline: Outline | None = None
+
+    @model_validator(mode="after")
+    def _table_or_bands(self) -> "Cel":
+        if self.table is not None and self.bands is not None:
+            raise ValueError("give either table or bands, not both")
+        return self
+
+
 # --- the scene -----------------------------------------------------------------
+
+CLASSIC_MODELS = ("lambert", "phong", "blinn_phong")
+# Models with physical units: point and spot lights fall off with the inverse square.
+PHYSICAL_MODELS = ("normalized_phong", "normalized_blinn_phong", "ggx")
 
 
 def _default_lights() -> list:
@@ -235,12 +274,15 @@ class Scene(Strict):
     material: Material = Material()
     lights: list[Light] = Field(default_factory=_default_lights, max_length=8)
     shading: Literal["flat", "gouraud", "phong"] = "phong"
-    lighting: Literal["lambert", "phong", "blinn_phong"] = "blinn_phong"
+    lighting: Literal[
+        "lambert", "phong", "blinn_phong", "cel", "normalized_phong", "normalized_blinn_phong", "ggx"
+    ] = "blinn_phong"
     space: Literal["eye", "world"] = "eye"
     width: Int = Field(512, ge=1)
     height: Int = Field(512, ge=1)
     msaa: Literal[0, 2, 4, 8] = 4
     background: Color = (0.1, 0.1, 0.1)
+    cel: Cel | None = Field(None, description='settings of lighting "cel" (defaults: the lecture\'s)')
 
     # The configured limits come in through the validation context (server.scene.parse).
     @field_validator("width", "height")
@@ -268,6 +310,13 @@ class Scene(Strict):
         limits = (info.context or {}).get("limits")
         if limits is not None and v.face_count > limits.max_mesh_faces:
             raise ValueError(f"the mesh has {v.face_count} triangles, over the limit of {limits.max_mesh_faces}")
+        return v
+
+    @field_validator("cel")
+    @classmethod
+    def _cel_only_for_cel(cls, v, info: ValidationInfo):
+        if v is not None and info.data.get("lighting", "cel") != "cel":
+            raise ValueError('cel settings apply only with lighting: "cel"')
         return v
 
     @field_validator("lights")

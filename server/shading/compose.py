@@ -16,7 +16,7 @@ from dataclasses import dataclass, field
 from functools import lru_cache
 from pathlib import Path
 
-from server.shading.features import FeatureKey, Stage
+from server.shading.features import FeatureKey, OutlineKey, Stage
 
 GLSL_VERSION = "#version 410 core"
 _INCLUDE = re.compile(r"^[ \t]*#include\s*<([A-Za-z0-9_]+)>[ \t]*$")
@@ -69,8 +69,8 @@ class _Composer:
         return out
 
 
-def compose(key: FeatureKey, stage: Stage) -> ComposedShader:
-    template = "mesh.vert" if stage == "vertex" else "mesh.frag"
+def compose(key: FeatureKey | OutlineKey, stage: Stage) -> ComposedShader:
+    template = key.templates[0] if stage == "vertex" else key.templates[1]
     composer = _Composer(key, stage)
     body = composer.expand(template)
     prologue = [GLSL_VERSION]
@@ -80,6 +80,6 @@ def compose(key: FeatureKey, stage: Stage) -> ComposedShader:
 
 
 @lru_cache(maxsize=256)
-def program_source(key: FeatureKey) -> tuple[ComposedShader, ComposedShader]:
+def program_source(key: FeatureKey | OutlineKey) -> tuple[ComposedShader, ComposedShader]:
     """Both stages for a key (pure text: safe to call in the web process)."""
     return compose(key, "vertex"), compose(key, "fragment")

@@ -26,6 +26,9 @@ class FeatureKey:
     spot_lights: int
     # False when every point/spot light has f_a = 1 at all distances.
     attenuation: bool
+    # Cel shading only: the gradient enhancement, and the inverted-hull outline pass.
+    cel_gradient: bool = False
+    outline: bool = False
 
     @classmethod
     def of(cls, scene: Scene) -> "FeatureKey":
@@ -39,10 +42,14 @@ class FeatureKey:
             point_lights=sum(isinstance(l, PointLight) for l in lights),
             spot_lights=sum(isinstance(l, SpotLight) for l in lights),
             attenuation=any(not l.attenuation.is_identity for l in positional),
+            cel_gradient=scene.lighting == "cel" and scene.cel is not None and scene.cel.gradient,
+            outline=scene.lighting == "cel" and scene.cel is not None and scene.cel.outline is not None,
         )
 
     def to_dict(self) -> dict:
         return asdict(self)
+
+    templates = ("mesh.vert", "mesh.frag")
 
     @property
     def lighting_stage(self) -> Stage:
@@ -55,6 +62,8 @@ class FeatureKey:
             (f"LIGHTING_{self.lighting.upper()}", None),
             (f"LIGHTING_SPACE_{self.space.upper()}", None),
         ]
+        if self.cel_gradient:
+            out.append(("CEL_GRADIENT", None))
         for name, count in (
             ("NUM_DIRECTIONAL_LIGHTS", self.directional_lights),
             ("NUM_POINT_LIGHTS", self.point_lights),
@@ -74,6 +83,9 @@ class FeatureKey:
             return f"view_{self.space}"
         if name == "reflection":
             return f"reflection_{self.lighting}"
+        if name == "material_pars":
+            family = {"cel": "cel", "ggx": "ggx"}.get(self.lighting, "phong")
+            return f"material_pars_{family}"
         if name == "attenuation":
             if not (self.point_lights or self.spot_lights):
                 return None
@@ -85,4 +97,20 @@ class FeatureKey:
         ):
             if name in (f"light_{kind}", f"light_{kind}_pars"):
                 return name if count else None
+        return name
+
+
+@dataclass(frozen=True)
+class OutlineKey:
+    """The cel outline's own small program (shaders/outline.*): it needs no features."""
+
+    templates = ("outline.vert", "outline.frag")
+
+    def to_dict(self) -> dict:
+        return {"program": "outline"}
+
+    def defines(self) -> list[tuple[str, str | None]]:
+        return []
+
+    def chunk_for(self, name: str, stage: Stage) -> str | None:
         return name

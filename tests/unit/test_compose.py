@@ -98,7 +98,7 @@ def test_line_directives_map_back_to_files():
 def test_every_chunk_is_used_by_some_key():
     used = set()
     for shading in ("flat", "gouraud", "phong"):
-        for lighting in ("lambert", "phong", "blinn_phong"):
+        for lighting in ("lambert", "phong", "blinn_phong", "cel", "normalized_phong", "normalized_blinn_phong", "ggx"):
             for space in ("eye", "world"):
                 for att in ({"constant": 1, "linear": 0, "quadratic": 0}, {"constant": 1, "linear": 1, "quadratic": 0}):
                     lights = [{"type": "directional"}, {"type": "point", "attenuation": att}, {"type": "spot"}]
@@ -106,3 +106,26 @@ def test_every_chunk_is_used_by_some_key():
                         used.update(stage.sources)
     on_disk = {f"chunks/{p.name}" for p in (shader_dir() / "chunks").glob("*.glsl")}
     assert on_disk <= used, on_disk - used
+
+
+@pytest.mark.parametrize("lighting", ["lambert", "phong", "blinn_phong", "cel", "normalized_phong", "normalized_blinn_phong", "ggx"])
+def test_model_code_only_where_the_model_is_used(lighting):
+    _, frag = _sources(lighting=lighting)
+    src = frag.source
+    assert ("u_toon_lut" in src) == (lighting == "cel")
+    assert ("D_GGX" in src or "roughness" in src or "f0" in src) == (lighting == "ggx")
+    assert ("u_specular_normalization" in src) == lighting.startswith("normalized_")
+    assert ("INV_PI" in src) == (lighting in ("normalized_phong", "normalized_blinn_phong", "ggx"))
+    assert ("CEL_GRADIENT" in src) == (lighting == "cel")
+    assert "outline" not in src.lower()
+
+
+def test_cel_gradient_and_outline_are_keyed():
+    plain = FeatureKey.of(scene(lighting="cel", cel={"gradient": False}))
+    lecture = FeatureKey.of(scene(lighting="cel"))
+    outlined = FeatureKey.of(scene(lighting="cel", cel={"outline": {"width_px": 3}}))
+    assert not plain.cel_gradient and lecture.cel_gradient and not lecture.outline and outlined.outline
+    _, frag = program_source(plain)
+    assert "#define CEL_GRADIENT" not in frag.source
+    assert "#define CEL_GRADIENT" in program_source(lecture)[1].source
+    assert not FeatureKey.of(scene(lighting="ggx")).outline
