@@ -1,4 +1,8 @@
-"""Vertex buffers of the meshes a scene uses, uploaded once per render process."""
+"""Vertex buffers of the meshes a scene uses, uploaded once per render process.
+
+Only the attributes the program reads are uploaded: UVs when a texture is sampled,
+tangents when a tangent-space normal map is, face centres for flat shading.
+"""
 
 from __future__ import annotations
 
@@ -9,17 +13,18 @@ import moderngl
 import numpy as np
 
 from server.geometry.primitives import TriangleMesh, build
+from server.geometry.tangents import vertex_tangents
 
 
 @dataclass
 class GpuMesh:
-    buffers: dict[str, moderngl.Buffer]  # attribute name -> buffer
+    buffers: dict[str, tuple[moderngl.Buffer, str]]  # attribute name -> (buffer, format)
     index_buffer: moderngl.Buffer | None
     vertex_count: int  # vertices drawn (indices when indexed)
     face_count: int
 
     def release(self) -> None:
-        for b in self.buffers.values():
+        for b, _ in self.buffers.values():
             b.release()
         if self.index_buffer is not None:
             self.index_buffer.release()
@@ -29,19 +34,26 @@ def _f4(a: np.ndarray) -> bytes:
     return np.ascontiguousarray(a, dtype="f4").tobytes()
 
 
-def upload(ctx: moderngl.Context, mesh: TriangleMesh, flat: bool) -> GpuMesh:
+def upload(ctx: moderngl.Context, mesh: TriangleMesh, flat: bool, uv: bool = False, tangents: bool = False) -> GpuMesh:
     if flat:
         # Unindexed: each corner carries its triangle's normal and centre.
         corners = mesh.positions[mesh.indices].reshape(-1, 3)
         normals = np.repeat(mesh.face_normals(), 3, axis=0)
         centers = np.repeat(mesh.face_centers(), 3, axis=0)
         buffers = {
-            "a_position": ctx.buffer(_f4(corners)),
-            "a_normal": ctx.buffer(_f4(normals)),
-            "a_face_center": ctx.buffer(_f4(centers)),
+            "a_position": (ctx.buffer(_f4(corners)), "3f"),
+            "a_normal": (ctx.buffer(_f4(normals)), "3f"),
+            "a_face_center": (ctx.buffer(_f4(centers)), "3f"),
         }
         return GpuMesh(buffers, None, corners.shape[0], mesh.face_count)
-    buffers = {"a_position": ctx.buffer(_f4(mesh.positions)), "a_normal": ctx.buffer(_f4(mesh.normals))}
+    buffers = {
+        "a_position": (ctx.buffer(_f4(mesh.positions)), "3f"),
+        "a_normal": (ctx.buffer(_f4(mesh.normals)), "3f"),
+    }
+    if uv and mesh.uvs is not None:
+        buffers["a_uv"] = (ctx.buffer(_f4(mesh.uvs)), "2f")
+    if tangents and mesh.uvs is not None:
+        buffers["a_tangent"] = (ctx.buffer(_f4(vertex_tangents(mesh))), "4f")
     ibo = ctx.buffer(np.ascontiguousarray(mesh.indices, dtype="u4").tobytes())
     return GpuMesh(buffers, ibo, mesh.indices.size, mesh.face_count)
 
@@ -49,15 +61,15 @@ def upload(ctx: moderngl.Context, mesh: TriangleMesh, flat: bool) -> GpuMesh:
 class MeshCache:
     """An LRU of uploaded meshes, bounded in entries, keyed by the mesh's scene JSON."""
 
-    def __init__(self, ctx: moderngl.Context, capacity: int = 16) -> None:
-        self.ctx, self.capacity = ctx, capacity
+    def __init__(self, ctx: moderngl.Context, assets=None, capacity: int = 16) -> None:
+        self.ctx, self.assets, self.capacity = ctx, assets, capacity
         self._meshes: OrderedDict[tuple, GpuMesh] = OrderedDict()
 
-    def get(self, mesh_spec, flat: bool) -> tuple[tuple, GpuMesh]:
-        key = (mesh_spec.model_dump_json(), flat)
+    def get(self, mesh_spec, flat: bool, uv: bool = False, tangents: bool = False) -> tuple[tuple, GpuMesh]:
+        key = (mesh_spec.model_dump_json(), flat, uv, tangents)
         gpu = self._meshes.get(key)
         if gpu is None:
-            gpu = upload(self.ctx, build(mesh_spec), flat)
+            gpu = upload(self.ctx, build(mesh_spec, self.assets), flat, uv, tangents)
             self._meshes[key] = gpu
             while len(self._meshes) > self.capacity:
                 _, old = self._meshes.popitem(last=False)

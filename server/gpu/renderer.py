@@ -16,12 +16,15 @@ import numpy as np
 
 from server.gpu.context import create_context, gl_info
 from server.gpu.meshes import MeshCache
+from server.gpu.textures import TextureCache
 from server.gpu.uniforms import scene_uniforms, write_uniforms
 from server.scene.schema import Scene
 from server.shading.cache import ProgramCache
-from server.shading.features import FeatureKey, OutlineKey
+from server.shading.features import FeatureKey, OutlineKey, SkyboxKey
 
-TOON_LUT_UNIT = 0
+GL_TEXTURE_CUBE_MAP_SEAMLESS = 0x884F
+# Texture units, one per sampler a program may have; only the scene's own are bound.
+TOON_LUT_UNIT, DIFFUSE_UNIT, NORMAL_UNIT, ENVIRONMENT_UNIT = 0, 1, 2, 3
 
 
 @dataclass
@@ -57,14 +60,39 @@ class _Targets:
 
 
 class Renderer:
-    def __init__(self, ctx: moderngl.Context | None = None) -> None:
+    def __init__(self, ctx: moderngl.Context | None = None, assets=None) -> None:
         self.ctx = ctx or create_context()
         self.info = gl_info(self.ctx)
+        self.assets = assets
         self.programs = ProgramCache(self.ctx)
-        self.meshes = MeshCache(self.ctx)
+        self.meshes = MeshCache(self.ctx, assets)
+        self.textures = TextureCache(self.ctx)
+        # Filter across cube faces (the lecture's GL_TEXTURE_CUBE_MAP_SEAMLESS).
+        self.ctx.enable_direct(GL_TEXTURE_CUBE_MAP_SEAMLESS)
+        self._skybox_vao: moderngl.VertexArray | None = None
         self._vaos: OrderedDict[tuple, moderngl.VertexArray] = OrderedDict()
         self._targets: OrderedDict[tuple, _Targets] = OrderedDict()
         self._toon_luts: OrderedDict[tuple, moderngl.Texture] = OrderedDict()
+
+    def _bind_textures(self, scene: Scene, key: FeatureKey, program) -> None:
+        m = scene.material
+        if scene.lighting == "cel":
+            self._toon_lut(scene.cel.table).use(location=TOON_LUT_UNIT)
+            program["u_toon_lut"].value = TOON_LUT_UNIT
+        if key.diffuse_map:
+            self.textures.image(self.assets, m.diffuse_map).use(location=DIFFUSE_UNIT)
+            program["u_diffuse_map"].value = DIFFUSE_UNIT
+        if key.normal_map:
+            tex = (
+                self.textures.image(self.assets, m.normal_map.texture)
+                if m.normal_map is not None
+                else self.textures.bump_normals(self.assets, m.bump_map.texture, m.bump_map.strength)
+            )
+            tex.use(location=NORMAL_UNIT)
+            program["u_normal_map"].value = NORMAL_UNIT
+        if key.environment:
+            self.textures.cubemap(self.assets, scene.environment.cubemap).use(location=ENVIRONMENT_UNIT)
+            program["u_environment"].value = ENVIRONMENT_UNIT
 
     def _toon_lut(self, table) -> moderngl.Texture:
         """The cel colour table as an N×1 float texture, nearest and clamped (made once per table)."""
@@ -86,7 +114,7 @@ class Renderer:
         vao_key = (key, mesh_key)
         vao = self._vaos.get(vao_key)
         if vao is None:
-            content = [(buf, "3f", name) for name, buf in gpu_mesh.buffers.items() if name in program]
+            content = [(buf, fmt, name) for name, (buf, fmt) in gpu_mesh.buffers.items() if name in program]
             vao = self.ctx.vertex_array(program, content, index_buffer=gpu_mesh.index_buffer, index_element_size=4)
             self._vaos[vao_key] = vao
             while len(self._vaos) > 64:
@@ -124,20 +152,23 @@ class Renderer:
         key = FeatureKey.of(scene)
         program, compiled = self.programs.get(key)
 
-        outline = None
+        outline = skybox = None
         if key.outline:
             outline, outline_compiled = self.programs.get(OutlineKey())
             compiled = compiled or outline_compiled
+        if key.skybox:
+            skybox, skybox_compiled = self.programs.get(SkyboxKey())
+            compiled = compiled or skybox_compiled
         t1 = time.perf_counter()
         timings["compile"] = (t1 - t0) * 1e3
 
-        mesh_key, gpu_mesh = self.meshes.get(scene.mesh, flat=scene.shading == "flat")
+        mesh_key, gpu_mesh = self.meshes.get(
+            scene.mesh, flat=scene.shading == "flat", uv=key.uv, tangents=key.normal_map == "tangent"
+        )
         vao = self._vertex_array(key, program, mesh_key, gpu_mesh)
         uniforms = scene_uniforms(scene)
         write_uniforms(program, uniforms)
-        if scene.lighting == "cel":
-            self._toon_lut(scene.cel.table).use(location=TOON_LUT_UNIT)
-            program["u_toon_lut"].value = TOON_LUT_UNIT
+        self._bind_textures(scene, key, program)
 
         # llvmpipe offers 4 samples at most; a request for more gets the most there is.
         samples = min(scene.msaa, self.info["max_samples"])
@@ -162,6 +193,16 @@ class Renderer:
             )
             ctx.disable(moderngl.CULL_FACE)
         vao.render(moderngl.TRIANGLES, vertices=gpu_mesh.vertex_count)
+        if skybox is not None:
+            # After the mesh, where the depth buffer still holds the far plane.
+            write_uniforms(skybox, uniforms)
+            self.textures.cubemap(self.assets, scene.environment.cubemap).use(location=ENVIRONMENT_UNIT)
+            skybox["u_environment"].value = ENVIRONMENT_UNIT
+            ctx.depth_func = "<="
+            if self._skybox_vao is None:
+                self._skybox_vao = ctx.vertex_array(skybox, [])
+            self._skybox_vao.render(moderngl.TRIANGLES, vertices=3)
+            ctx.depth_func = "<"
         if targets.resolved is not None:
             ctx.copy_framebuffer(targets.resolved, targets.fbo)
         ctx.finish()

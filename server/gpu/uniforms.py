@@ -29,13 +29,19 @@ def specular_normalization(lighting: str, n: float) -> float:
 
 
 def pbr_material(material) -> dict[str, object]:
-    base = np.asarray(material.diffuse, dtype=np.float64)
-    m = material.metallic
+    """f0 = mix(f0_dielectric, base, f0_metal_weight) in the shader, so that a diffuse map
+    (which multiplies the base colour) tints a metal's f0 too."""
     if material.f0 is not None:
-        f0 = np.asarray(material.f0, dtype=np.float64)
+        f0_dielectric, weight = np.asarray(material.f0, dtype=np.float64), 0.0
     else:
-        f0 = 0.16 * material.reflectance**2 * (1.0 - m) + base * m
-    return {"diffuse_color": (1.0 - m) * base, "f0": f0, "alpha": max(material.roughness, MIN_ROUGHNESS) ** 2}
+        f0_dielectric, weight = np.full(3, 0.16 * material.reflectance**2), material.metallic
+    return {
+        "base_color": material.diffuse,
+        "metallic": material.metallic,
+        "f0_dielectric": f0_dielectric,
+        "f0_metal_weight": weight,
+        "alpha": max(material.roughness, MIN_ROUGHNESS) ** 2,
+    }
 
 
 def _unit(v) -> np.ndarray:
@@ -86,6 +92,19 @@ def scene_uniforms(scene: Scene) -> dict[str, object]:
         u["u_material.shininess"] = scene.material.shininess
         if scene.lighting.startswith("normalized_"):
             u["u_specular_normalization"] = specular_normalization(scene.lighting, scene.material.shininess)
+    m = scene.material
+    if m.normal_map is not None:
+        u["u_normal_strength"] = m.normal_map.strength
+    elif m.bump_map is not None:
+        u["u_normal_strength"] = 1.0  # the bump map's strength is baked into its normal map
+    env = scene.environment
+    if env is not None:
+        u["u_lighting_to_world"] = np.linalg.inv(to_lighting)[:3, :3]
+        u["u_inverse_view_projection"] = np.linalg.inv(proj @ view)
+        if env.reflect is not None:
+            u["u_reflect_tint"] = env.reflect.tint
+            u["u_reflect_strength"] = env.reflect.strength
+
     counts = {"directional": 0, "point": 0, "spot": 0}
     for light in scene.lights:
         kind = light.type

@@ -18,6 +18,7 @@ from server.errors import ShadeplayError
 from server.scene.presets import MATERIAL_PRESETS
 from server.scene.schema import (
     LECTURE_TOON_TABLE,
+    AssetMesh,
     PHYSICAL_MODELS,
     Attenuation,
     Cel,
@@ -28,7 +29,7 @@ from server.scene.schema import (
 )
 
 _LIGHT_TAGS = {"directional", "point", "spot"}
-_MESH_TAGS = {"sphere", "cube", "plane", "torus"}
+_MESH_TAGS = {"sphere", "cube", "plane", "torus", "asset"}
 
 
 def _clean_loc(loc: tuple) -> list[str | int]:
@@ -74,8 +75,9 @@ def loads(raw: bytes | str) -> Any:
         raise ShadeplayError("invalid_json", "the body is not UTF-8 text") from None
 
 
-def parse_scene(data: Any, settings: Settings | None = None, *, prefix: tuple = ()) -> Scene:
-    """Validate a decoded JSON value against the contract and the configured limits."""
+def parse_scene(data: Any, settings: Settings | None = None, *, prefix: tuple = (), assets=None) -> Scene:
+    """Validate a decoded JSON value against the contract and the configured limits, and,
+    given the asset library, the assets it refers to."""
     settings = settings or get_settings()
     if not isinstance(data, dict):
         raise ShadeplayError("validation_error", "a scene is a JSON object", loc=list(prefix))
@@ -83,7 +85,47 @@ def parse_scene(data: Any, settings: Settings | None = None, *, prefix: tuple = 
         scene = Scene.model_validate(data, context={"limits": settings})
     except ValidationError as exc:
         raise validation_error(exc, prefix) from None
+    if assets is not None:
+        check_assets(scene, assets, prefix)
     return canonical(scene)
+
+
+def _asset_error(loc: list, message: str) -> ShadeplayError:
+    return ShadeplayError("validation_error", f"{'.'.join(str(p) for p in loc)}: {message}", loc=loc)
+
+
+def check_assets(scene: Scene, assets, prefix: tuple = ()) -> None:
+    """Every id exists and is of the right kind; textures need UVs and per-fragment shading."""
+    pre = list(prefix)
+
+    def meta_of(asset_id: str, loc: list, kind: str) -> dict:
+        try:
+            meta = assets.meta(asset_id)
+        except ShadeplayError:
+            raise _asset_error(loc, f"no asset {asset_id!r}; upload it to POST /v1/assets first") from None
+        if meta["kind"] != kind:
+            raise _asset_error(loc, f"{asset_id} is a {meta['kind']}, not a {kind}")
+        return meta
+
+    has_uvs = True
+    if isinstance(scene.mesh, AssetMesh):
+        has_uvs = bool(meta_of(scene.mesh.asset, pre + ["mesh", "asset"], "mesh").get("has_uvs"))
+    m = scene.material
+    for field, asset_id in (
+        (["diffuse_map"], m.diffuse_map),
+        (["normal_map", "texture"], m.normal_map.texture if m.normal_map else None),
+        (["bump_map", "texture"], m.bump_map.texture if m.bump_map else None),
+    ):
+        if asset_id is None:
+            continue
+        loc = pre + ["material"] + field
+        meta_of(asset_id, loc, "image")
+        if not has_uvs:
+            raise _asset_error(loc, "the mesh has no UVs to map a texture by")
+        if scene.shading != "phong":
+            raise _asset_error(loc, f'textures are sampled per fragment: they need shading "phong", not "{scene.shading}"')
+    if scene.environment is not None:
+        meta_of(scene.environment.cubemap, pre + ["environment", "cubemap"], "cubemap")
 
 
 def resolve_material(material: Material) -> Material:

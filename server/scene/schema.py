@@ -12,6 +12,8 @@ from typing import Annotated, Literal, Union
 
 from pydantic import (
     AllowInfNan,
+    Discriminator,
+    Tag,
     Strict as StrictMode,
     BaseModel,
     ConfigDict,
@@ -90,7 +92,42 @@ class TorusMesh(Strict):
         return 2 * self.major_sections * self.minor_sections
 
 
-Mesh = Annotated[Union[SphereMesh, CubeMesh, PlaneMesh, TorusMesh], Field(discriminator="primitive")]
+AssetId = Annotated[
+    str,
+    Field(
+        pattern=r"^(sha256:[0-9a-f]{64}|builtin:[a-z0-9-]{1,32})$",
+        description="an id from POST /v1/assets, or builtin:NAME",
+        examples=["builtin:teapot", "builtin:checker"],
+    ),
+]
+
+
+class AssetMesh(Strict):
+    """An uploaded mesh, or builtin:teapot."""
+
+    asset: AssetId
+
+    @property
+    def face_count(self) -> int:
+        return 0  # checked against the limit when it was uploaded
+
+
+def _mesh_tag(value) -> str | None:
+    if isinstance(value, dict):
+        return "asset" if "asset" in value else value.get("primitive", "sphere")
+    return "asset" if isinstance(value, AssetMesh) else getattr(value, "primitive", None)
+
+
+Mesh = Annotated[
+    Union[
+        Annotated[SphereMesh, Tag("sphere")],
+        Annotated[CubeMesh, Tag("cube")],
+        Annotated[PlaneMesh, Tag("plane")],
+        Annotated[TorusMesh, Tag("torus")],
+        Annotated[AssetMesh, Tag("asset")],
+    ],
+    Discriminator(_mesh_tag),
+]
 
 
 # --- model, camera --------------------------------------------------------------
@@ -150,6 +187,17 @@ class Camera(Strict):
 # --- material ------------------------------------------------------------------
 
 
+class NormalMap(Strict):
+    texture: AssetId
+    space: Literal["tangent", "object"] = "tangent"
+    strength: FiniteFloat = Field(1.0, ge=0, le=10, description="scales the map's tilt (tangent) or blends it in (object)")
+
+
+class BumpMap(Strict):
+    texture: AssetId
+    strength: FiniteFloat = Field(4.0, ge=0, le=256, description="height of a black-to-white step, in texels")
+
+
 class Material(Strict):
     """k_a, k_d, k_s and the shininess n; or a preset, optionally with overrides."""
 
@@ -163,6 +211,16 @@ class Material(Strict):
     metallic: Unit = 0.0
     reflectance: Unit = Field(0.5, description="dielectric f0 = 0.16 · reflectance²")
     f0: tuple[Unit, Unit, Unit] | None = Field(None, description="explicit f0, overriding metallic/reflectance")
+    # Surface detail (per-fragment shading only).
+    diffuse_map: AssetId | None = Field(None, description="an image whose texels multiply k_d")
+    normal_map: NormalMap | None = None
+    bump_map: BumpMap | None = Field(None, description="a height map, converted to a normal map once")
+
+    @model_validator(mode="after")
+    def _one_normal_source(self) -> "Material":
+        if self.normal_map is not None and self.bump_map is not None:
+            raise ValueError("give normal_map or bump_map, not both")
+        return self
 
     @field_validator("preset")
     @classmethod
@@ -256,6 +314,22 @@ class Cel(Strict):
         return self
 
 
+# --- environment ----------------------------------------------------------------
+
+
+class Reflect(Strict):
+    """Mirror reflection of the environment: mix(lit, tint ⊙ env(reflect(−V, N)), strength)."""
+
+    tint: Color = (1.0, 1.0, 1.0)
+    strength: Unit = 1.0
+
+
+class Environment(Strict):
+    cubemap: AssetId
+    skybox: bool = True
+    reflect: Reflect | None = None
+
+
 # --- the scene -----------------------------------------------------------------
 
 CLASSIC_MODELS = ("lambert", "phong", "blinn_phong")
@@ -283,6 +357,7 @@ class Scene(Strict):
     msaa: Literal[0, 2, 4, 8] = 4
     background: Color = (0.1, 0.1, 0.1)
     cel: Cel | None = Field(None, description='settings of lighting "cel" (defaults: the lecture\'s)')
+    environment: Environment | None = None
 
     # The configured limits come in through the validation context (server.scene.parse).
     @field_validator("width", "height")

@@ -29,10 +29,18 @@ class FeatureKey:
     # Cel shading only: the gradient enhancement, and the inverted-hull outline pass.
     cel_gradient: bool = False
     outline: bool = False
+    # Surface detail: UVs (any texture), a diffuse map, a normal map ("tangent" also for
+    # bump maps, "object", or ""), mirror reflection of the environment, and a skybox pass.
+    uv: bool = False
+    diffuse_map: bool = False
+    normal_map: str = ""
+    environment: bool = False
+    skybox: bool = False
 
     @classmethod
     def of(cls, scene: Scene) -> "FeatureKey":
         lights = scene.lights
+        m, env = scene.material, scene.environment
         positional = [l for l in lights if isinstance(l, (PointLight, SpotLight))]
         return cls(
             shading=scene.shading,
@@ -44,6 +52,11 @@ class FeatureKey:
             attenuation=any(not l.attenuation.is_identity for l in positional),
             cel_gradient=scene.lighting == "cel" and scene.cel is not None and scene.cel.gradient,
             outline=scene.lighting == "cel" and scene.cel is not None and scene.cel.outline is not None,
+            uv=bool(m.diffuse_map or m.normal_map or m.bump_map),
+            diffuse_map=m.diffuse_map is not None,
+            normal_map=m.normal_map.space if m.normal_map else ("tangent" if m.bump_map else ""),
+            environment=env is not None and env.reflect is not None,
+            skybox=env is not None and env.skybox,
         )
 
     def to_dict(self) -> dict:
@@ -64,6 +77,11 @@ class FeatureKey:
         ]
         if self.cel_gradient:
             out.append(("CEL_GRADIENT", None))
+        for flag, name in ((self.diffuse_map, "USE_DIFFUSE_MAP"), (self.environment, "USE_ENVIRONMENT")):
+            if flag:
+                out.append((name, None))
+        if self.normal_map:
+            out.append((f"USE_NORMAL_MAP_{self.normal_map.upper()}", None))
         for name, count in (
             ("NUM_DIRECTIONAL_LIGHTS", self.directional_lights),
             ("NUM_POINT_LIGHTS", self.point_lights),
@@ -79,6 +97,18 @@ class FeatureKey:
             return "lighting" if name == f"lighting_{self.lighting_stage}" else None
         if name in ("shading_vertex", "shading_fragment"):
             return f"shading_{self.shading}_{stage}"
+        if name in ("uv_pars_vertex", "uv_vertex", "uv_pars_fragment"):
+            return name if self.uv else None
+        if name in ("tangent_pars_vertex", "tangent_vertex"):
+            return name if self.normal_map == "tangent" else None
+        if name in ("normal_map_pars", "normal_map_fragment"):
+            if not self.normal_map:
+                return None
+            return f"normal_map_{self.normal_map}" + ("_pars" if name.endswith("_pars") else "")
+        if name in ("diffuse_map_pars", "diffuse_map_fragment"):
+            return name if self.diffuse_map else None
+        if name in ("environment_pars", "environment_fragment"):
+            return name if self.environment else None
         if name == "view":
             return f"view_{self.space}"
         if name == "reflection":
@@ -108,6 +138,22 @@ class OutlineKey:
 
     def to_dict(self) -> dict:
         return {"program": "outline"}
+
+    def defines(self) -> list[tuple[str, str | None]]:
+        return []
+
+    def chunk_for(self, name: str, stage: Stage) -> str | None:
+        return name
+
+
+@dataclass(frozen=True)
+class SkyboxKey:
+    """The skybox's own program (shaders/skybox.*)."""
+
+    templates = ("skybox.vert", "skybox.frag")
+
+    def to_dict(self) -> dict:
+        return {"program": "skybox"}
 
     def defines(self) -> list[tuple[str, str | None]]:
         return []

@@ -5,5 +5,5 @@
         vec3 L = normalize_or(to_light, N);
         I += u_material.ambient * u_point[i].ambient
            + ATTENUATION(u_point[i].attenuation, d)
-             * reflect_direct(N, L, V, u_point[i].diffuse, u_point[i].specular);
+             * reflect_direct(N, L, V, albedo, u_point[i].diffuse, u_point[i].specular);
     }

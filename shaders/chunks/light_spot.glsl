@@ -4,5 +4,5 @@
         vec3 L = normalize_or(to_light, N);
         I += u_material.ambient * u_spot[i].ambient
            + spot_factor(u_spot[i], L) * ATTENUATION(u_spot[i].attenuation, d)
-             * reflect_direct(N, L, V, u_spot[i].diffuse, u_spot[i].specular);
+             * reflect_direct(N, L, V, albedo, u_spot[i].diffuse, u_spot[i].specular);
     }

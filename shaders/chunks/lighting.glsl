@@ -9,8 +9,8 @@
 #include <light_point_pars>
 #include <light_spot_pars>
 
-// P and N in lighting space; N has unit length.
-vec3 shade(vec3 P, vec3 N) {
+// P and N in lighting space, N of unit length; albedo is k_d (times its texture, if any).
+vec3 shade(vec3 P, vec3 N, vec3 albedo) {
     vec3 V = view_direction(P);
     vec3 I = vec3(0.0);
 #include <light_directional>

@@ -6,3 +6,7 @@ struct Material {
     float shininess;
 };
 uniform Material u_material;
+
+vec3 material_albedo() {
+    return u_material.diffuse;
+}

@@ -1,8 +1,8 @@
 // Phong: diffuse + k_s * I_s * max(R.V, 0)^n with R = 2(N.L)N - L.
 // No highlight where N.L <= 0, the rule of fixed-function OpenGL lighting.
-vec3 reflect_direct(vec3 N, vec3 L, vec3 V, vec3 light_diffuse, vec3 light_specular) {
+vec3 reflect_direct(vec3 N, vec3 L, vec3 V, vec3 albedo, vec3 light_diffuse, vec3 light_specular) {
     float n_dot_l = dot(N, L);
-    vec3 color = u_material.diffuse * light_diffuse * max(n_dot_l, 0.0);
+    vec3 color = albedo * light_diffuse * max(n_dot_l, 0.0);
     if (n_dot_l > 0.0) {
         vec3 R = 2.0 * n_dot_l * N - L;
         color += u_material.specular * light_specular

@@ -58,7 +58,7 @@ def test_lighting_model_chunks_are_exclusive():
 def test_lighting_goes_to_the_stage_the_shading_says(shading, lit_in):
     vertex, fragment = _sources(shading=shading)
     lit, unlit = (vertex, fragment) if lit_in == "vertex" else (fragment, vertex)
-    assert "vec3 shade(vec3 P, vec3 N)" in lit.source
+    assert "vec3 shade(vec3 P, vec3 N, vec3 albedo)" in lit.source
     assert "shade(" not in unlit.source
     assert ("a_face_center" in vertex.source) == (shading == "flat")
 
@@ -104,6 +104,13 @@ def test_every_chunk_is_used_by_some_key():
                     lights = [{"type": "directional"}, {"type": "point", "attenuation": att}, {"type": "spot"}]
                     for stage in _sources(shading=shading, lighting=lighting, space=space, lights=lights):
                         used.update(stage.sources)
+    for material in (
+        {"diffuse_map": "builtin:checker", "normal_map": {"texture": "builtin:bricks-normal"}},
+        {"normal_map": {"texture": "builtin:bricks-normal", "space": "object"}},
+    ):
+        env = {"cubemap": "builtin:sky", "reflect": {"strength": 0.5}}
+        for stage in _sources(material=material, environment=env):
+            used.update(stage.sources)
     on_disk = {f"chunks/{p.name}" for p in (shader_dir() / "chunks").glob("*.glsl")}
     assert on_disk <= used, on_disk - used
 

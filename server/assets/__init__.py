@@ -1,0 +1,1 @@
+"""Uploaded and built-in assets: meshes, 2D images and cubemaps."""

@@ -1,0 +1,69 @@
+"""One way in to every asset, uploaded (the store) or built in (``builtin:NAME``)."""
+
+from __future__ import annotations
+
+from collections import OrderedDict
+
+import numpy as np
+
+from server.assets import builtin
+from server.assets.bump import height_to_normal
+from server.assets.store import AssetStore, unknown
+from server.geometry.primitives import TriangleMesh
+
+
+class Assets:
+    def __init__(self, store: AssetStore) -> None:
+        self.store = store
+        self._derived: OrderedDict[tuple, np.ndarray] = OrderedDict()
+
+    def meta(self, asset_id: str) -> dict:
+        if asset_id.startswith(builtin.BUILTIN):
+            name = asset_id[len(builtin.BUILTIN):]
+            kind = builtin.kind_of(name)
+            if kind is None:
+                raise unknown(asset_id)
+            meta = {"id": asset_id, "kind": kind, "builtin": True}
+            if kind == "image":
+                h, w = builtin.IMAGES[name]().shape[:2]
+                meta.update(width=w, height=h)
+            elif kind == "cubemap":
+                meta.update(face_size=builtin.CUBEMAPS[name]().shape[1])
+            else:
+                mesh = self.mesh(asset_id)
+                meta.update(vertices=len(mesh.positions), faces=mesh.face_count, has_uvs=mesh.has_uvs)
+            return meta
+        return self.store.meta(asset_id)
+
+    def _arrays(self, asset_id: str) -> dict:
+        return self.store.load(asset_id)[1]
+
+    def image(self, asset_id: str) -> np.ndarray:
+        if asset_id.startswith(builtin.BUILTIN):
+            return builtin.IMAGES[asset_id[len(builtin.BUILTIN):]]()
+        return self._arrays(asset_id)["pixels"]
+
+    def cubemap(self, asset_id: str) -> np.ndarray:
+        if asset_id.startswith(builtin.BUILTIN):
+            return builtin.CUBEMAPS[asset_id[len(builtin.BUILTIN):]]()
+        return self._arrays(asset_id)["faces"]
+
+    def mesh(self, asset_id: str) -> TriangleMesh:
+        if asset_id == "builtin:teapot":
+            from server.geometry.teapot import teapot
+
+            return teapot()
+        a = self._arrays(asset_id)
+        uvs = a["uvs"].astype(np.float64) if "uvs" in a else None
+        return TriangleMesh(a["positions"].astype(np.float64), a["normals"].astype(np.float64), a["indices"], uvs)
+
+    def normal_from_height(self, asset_id: str, strength: float) -> np.ndarray:
+        """The bump map converted once per (map, strength) and kept."""
+        key = (asset_id, strength)
+        hit = self._derived.get(key)
+        if hit is None:
+            hit = height_to_normal(self.image(asset_id), strength)
+            self._derived[key] = hit
+            while len(self._derived) > 8:
+                self._derived.popitem(last=False)
+        return hit

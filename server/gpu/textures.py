@@ -1,0 +1,61 @@
+"""Textures and cubemaps of the assets a scene uses, uploaded once per render process.
+
+2D images are uploaded bottom row first, so that v = 0 is the bottom of the picture (the
+OBJ/OpenGL UV convention); cube faces are uploaded as they are (OpenGL's cube-map
+convention, row 0 first).  Both are mipmapped with trilinear filtering; 2D textures repeat.
+"""
+
+from __future__ import annotations
+
+from collections import OrderedDict
+
+import moderngl
+import numpy as np
+
+
+class TextureCache:
+    def __init__(self, ctx: moderngl.Context, capacity: int = 32) -> None:
+        self.ctx, self.capacity = ctx, capacity
+        self._items: OrderedDict[tuple, moderngl.Texture | moderngl.TextureCube] = OrderedDict()
+
+    def _keep(self, key: tuple, make):
+        tex = self._items.get(key)
+        if tex is None:
+            tex = make()
+            self._items[key] = tex
+            while len(self._items) > self.capacity:
+                self._items.popitem(last=False)[1].release()
+        else:
+            self._items.move_to_end(key)
+        return tex
+
+    def _texture_2d(self, pixels: np.ndarray) -> moderngl.Texture:
+        h, w = pixels.shape[:2]
+        data = np.ascontiguousarray(pixels[::-1, :, :3], dtype=np.uint8)
+        tex = self.ctx.texture((w, h), 3, data.tobytes(), alignment=1)
+        tex.build_mipmaps()
+        tex.filter = (moderngl.LINEAR_MIPMAP_LINEAR, moderngl.LINEAR)
+        tex.repeat_x = tex.repeat_y = True
+        return tex
+
+    def image(self, assets, asset_id: str) -> moderngl.Texture:
+        return self._keep(("image", asset_id), lambda: self._texture_2d(assets.image(asset_id)))
+
+    def bump_normals(self, assets, asset_id: str, strength: float) -> moderngl.Texture:
+        return self._keep(
+            ("bump", asset_id, strength), lambda: self._texture_2d(assets.normal_from_height(asset_id, strength))
+        )
+
+    def cubemap(self, assets, asset_id: str) -> moderngl.TextureCube:
+        def make():
+            faces = np.ascontiguousarray(assets.cubemap(asset_id), dtype=np.uint8)
+            size = faces.shape[1]
+            tex = self.ctx.texture_cube((size, size), 3, faces.tobytes(), alignment=1)
+            tex.build_mipmaps()
+            tex.filter = (moderngl.LINEAR_MIPMAP_LINEAR, moderngl.LINEAR)
+            return tex
+
+        return self._keep(("cube", asset_id), make)
+
+    def __len__(self) -> int:
+        return len(self._items)

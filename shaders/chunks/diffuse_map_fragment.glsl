@@ -1,0 +1,1 @@
+    albedo *= texture(u_diffuse_map, v_uv).rgb;
