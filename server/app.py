@@ -13,7 +13,9 @@ from fastapi.openapi.utils import get_openapi
 from fastapi.staticfiles import StaticFiles
 
 from server import __version__
-from server.api import batch, errors, health, meta, render, shader
+from server.api import assets, batch, errors, health, meta, render, shader
+from server.assets.library import Assets
+from server.assets.store import AssetStore
 from server.config import Settings, get_settings
 from server.logs import configure_logging, request_id_var
 from server.metrics import Metrics
@@ -33,7 +35,10 @@ def create_app(settings: Settings | None = None) -> FastAPI:
 
     @asynccontextmanager
     async def lifespan(app: FastAPI):
-        pool = WorkerPool(settings.workers, settings.render_timeout_s, settings.max_queue, metrics)
+        pool = WorkerPool(
+            settings.workers, settings.render_timeout_s, settings.max_queue, metrics,
+            config={"asset_dir": str(Path(settings.asset_dir).resolve())},
+        )
         await pool.start()
         app.state.render_service = RenderService(pool, PngCache(settings.png_cache_bytes), metrics)
         app.state.pool = pool
@@ -47,6 +52,7 @@ def create_app(settings: Settings | None = None) -> FastAPI:
     app.state.settings = settings
     app.state.metrics = metrics
     app.state.pool = None
+    app.state.assets = Assets(AssetStore(settings.asset_dir))
     errors.install(app)
 
     @app.middleware("http")
@@ -76,7 +82,7 @@ def create_app(settings: Settings | None = None) -> FastAPI:
         )
         return response
 
-    for module in (render, batch, shader, meta, health):
+    for module in (render, batch, shader, assets, meta, health):
         app.include_router(module.router)
 
     def openapi() -> dict:

@@ -33,7 +33,12 @@ class Settings(BaseSettings):
     max_lights: int = Field(8, ge=0, le=8)
     max_body_bytes: int = Field(1 * MiB, ge=1024)
     max_mesh_faces: int = Field(2_000_000, ge=1)
+    max_upload_bytes: int = Field(32 * MiB, ge=1024)
+    max_texture_side: int = Field(4096, ge=1)
     max_batch: int = Field(64, ge=1)
+
+    # Where uploaded assets live (content-addressed .npz files; survive restarts).
+    asset_dir: str = "./data/assets"
 
     # Recent PNGs kept in memory, keyed by ETag; 0 turns the cache off.
     png_cache_bytes: int = Field(64 * MiB, ge=0)

@@ -14,7 +14,7 @@ import zipfile
 from fastapi import APIRouter, Request, Response
 
 from server.api.body import read_json
-from server.api.deps import RenderDep, SettingsDep
+from server.api.deps import AssetsDep, RenderDep, SettingsDep
 from server.errors import RenderFailed, ShadeplayError
 from server.scene.parse import parse_scene
 
@@ -43,7 +43,7 @@ BATCH_BODY = {
     response_class=Response,
     responses={200: {"content": {"application/zip": {}}, "description": "NNN.png per scene and manifest.json"}},
 )
-async def render_batch(request: Request, renderer: RenderDep, settings: SettingsDep) -> Response:
+async def render_batch(request: Request, renderer: RenderDep, settings: SettingsDep, assets: AssetsDep) -> Response:
     body = await read_json(request, settings.max_body_bytes)
     if not isinstance(body, dict) or set(body) != {"scenes"} or not isinstance(body["scenes"], list):
         raise ShadeplayError("validation_error", 'a batch is {"scenes": [scene, ...]}', loc=["scenes"])
@@ -63,7 +63,7 @@ async def render_batch(request: Request, renderer: RenderDep, settings: Settings
     async def one(index: int, data) -> dict:
         entry: dict = {"index": index}
         try:
-            scene = parse_scene(data, settings, prefix=("scenes", index))
+            scene = parse_scene(data, settings, prefix=("scenes", index), assets=assets)
             async with gate:
                 out = await renderer.render(scene)
         except ShadeplayError as exc:

@@ -33,6 +33,11 @@ def get_metrics(request: Request) -> Metrics:
     return request.app.state.metrics
 
 
+def get_assets(request: Request):
+    return request.app.state.assets
+
+
+AssetsDep = Annotated[object, Depends(get_assets)]
 PoolDep = Annotated[WorkerPool, Depends(get_pool)]
 RenderDep = Annotated[RenderService, Depends(get_renderer)]
 SettingsDep = Annotated[Settings, Depends(get_app_settings)]

@@ -7,7 +7,7 @@ import time
 from fastapi import APIRouter, Request, Response
 
 from server.api.body import read_json
-from server.api.deps import RenderDep, SettingsDep
+from server.api.deps import AssetsDep, RenderDep, SettingsDep
 from server.config import Settings
 from server.errors import ShadeplayError
 from server.scene.parse import parse_scene
@@ -61,9 +61,9 @@ def etag_matches(if_none_match: str | None, etag: str) -> bool:
     response_class=Response,
     responses={200: {"content": {"image/png": {}}, "description": "the rendered image"}, 304: {"description": "not modified"}},
 )
-async def render(request: Request, renderer: RenderDep, settings: SettingsDep) -> Response:
+async def render(request: Request, renderer: RenderDep, settings: SettingsDep, assets: AssetsDep) -> Response:
     t0 = time.perf_counter()
-    scene = parse_scene(await read_json(request, settings.max_body_bytes), settings)
+    scene = parse_scene(await read_json(request, settings.max_body_bytes), settings, assets=assets)
     validate_ms = (time.perf_counter() - t0) * 1e3
     etag = renderer.etag(scene)
     if etag_matches(request.headers.get("if-none-match"), etag):

@@ -4,7 +4,7 @@ from __future__ import annotations
 
 from fastapi import APIRouter, Request
 
-from server.api.deps import SettingsDep
+from server.api.deps import AssetsDep, SettingsDep
 from server.api.render import SCENE_BODY
 from server.api.body import read_json
 from server.scene.parse import parse_scene
@@ -15,8 +15,8 @@ router = APIRouter(tags=["shading"])
 
 
 @router.post("/v1/shader", openapi_extra=SCENE_BODY)
-async def shader(request: Request, settings: SettingsDep) -> dict:
-    scene = parse_scene(await read_json(request, settings.max_body_bytes), settings)
+async def shader(request: Request, settings: SettingsDep, assets: AssetsDep) -> dict:
+    scene = parse_scene(await read_json(request, settings.max_body_bytes), settings, assets=assets)
     key = FeatureKey.of(scene)
     vertex, fragment = program_source(key)
     return {

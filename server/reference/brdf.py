@@ -40,9 +40,10 @@ def normalization(lighting: str, shininess: float) -> float:
     return (shininess + 2) * (shininess + 4) / (8 * math.pi * (2 ** (-shininess / 2) + shininess))
 
 
-def ggx_material(material) -> tuple[np.ndarray, np.ndarray, float]:
-    """(Lambert colour, f0, alpha) from Filament's metallic-roughness parameters."""
-    base = np.asarray(material.diffuse, dtype=np.float64)
+def ggx_material(material, base=None) -> tuple[np.ndarray, np.ndarray, float]:
+    """(Lambert colour, f0, alpha) from Filament's metallic-roughness parameters; ``base``
+    overrides k_d (a diffuse texture's texels times k_d)."""
+    base = np.asarray(material.diffuse, dtype=np.float64) if base is None else base
     m = material.metallic
     f0 = np.asarray(material.f0, dtype=np.float64) if material.f0 is not None else (
         0.16 * material.reflectance**2 * (1 - m) + base * m

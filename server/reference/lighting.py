@@ -50,10 +50,12 @@ def specular(lighting: str, n: np.ndarray, l: np.ndarray, v: np.ndarray, shinine
     return np.where(n_dot_l > 0.0, np.power(base, shininess), 0.0)
 
 
-def direct(scene, n: np.ndarray, l: np.ndarray, v: np.ndarray, idif: np.ndarray, ispec: np.ndarray) -> np.ndarray:
-    """One light's reflected colour before f_a·f_spot, per the scene's lighting model."""
+def direct(scene, n, l, v, idif, ispec, albedo=None) -> np.ndarray:
+    """One light's reflected colour before f_a·f_spot, per the scene's lighting model.
+    ``albedo``: k_d per point (a diffuse texture's texels times k_d), else k_d."""
     mat = scene.material
-    kd, ks = np.asarray(mat.diffuse, dtype=np.float64), np.asarray(mat.specular, dtype=np.float64)
+    kd = np.asarray(mat.diffuse, dtype=np.float64) if albedo is None else albedo
+    ks = np.asarray(mat.specular, dtype=np.float64)
     n_dot_l = _dot(n, l)
     cos = np.maximum(n_dot_l, 0.0)[..., None]
     model = scene.lighting
@@ -65,7 +67,7 @@ def direct(scene, n: np.ndarray, l: np.ndarray, v: np.ndarray, idif: np.ndarray,
         c = normalization(model, mat.shininess)
         return (kd / math.pi * idif + ks * ispec * (c * lobe)[..., None]) * cos
     if model == "ggx":
-        diffuse_color, f0, alpha = ggx_material(mat)
+        diffuse_color, f0, alpha = ggx_material(mat, kd)
         spec = ggx_specular(n, l, v, alpha, f0)
         return np.where(cos > 0, (diffuse_color / math.pi * idif + spec * ispec) * cos, 0.0)
     if model == "cel":
@@ -74,7 +76,7 @@ def direct(scene, n: np.ndarray, l: np.ndarray, v: np.ndarray, idif: np.ndarray,
     raise ValueError(f"no reference for lighting {model!r}")
 
 
-def shade(scene, p: np.ndarray, n: np.ndarray) -> np.ndarray:
+def shade(scene, p: np.ndarray, n: np.ndarray, albedo: np.ndarray | None = None) -> np.ndarray:
     """Colour (..., 3), clamped to [0, 1], at world points ``p`` with unit normals ``n``."""
     mat = scene.material
     ka = np.asarray(mat.ambient, dtype=np.float64)
@@ -95,5 +97,5 @@ def shade(scene, p: np.ndarray, n: np.ndarray) -> np.ndarray:
             if light.type == "spot":
                 axis = _unit(np.asarray(light.direction, dtype=np.float64))
                 factor = factor * spot_factor(_dot(-l, axis), light.cutoff_deg, light.exponent)
-        total += ka * ia + factor[..., None] * direct(scene, n, l, v, idif, ispec)
+        total += ka * ia + factor[..., None] * direct(scene, n, l, v, idif, ispec, albedo)
     return np.clip(total, 0.0, 1.0)

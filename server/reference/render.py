@@ -10,7 +10,7 @@ from server.geometry.primitives import build
 from server.reference.camera import primary_rays
 from server.reference.lighting import shade
 from server.reference.raycast import sphere_hits, triangle_hits
-from server.reference.transform import normals_to_world, to_world
+from server.reference.transform import linear_part, normals_to_world, to_world
 
 
 @dataclass
@@ -27,13 +27,66 @@ class ReferenceImage:
         return np.round(self.color * 255.0)
 
 
-def _analytic(scene, normal_rule: str) -> ReferenceImage:
+def _unit(v: np.ndarray) -> np.ndarray:
+    return v / np.maximum(np.linalg.norm(v, axis=-1, keepdims=True), 1e-300)
+
+
+def sphere_uv_frame(obj: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """UV of unit-sphere points (u = 0.5 + atan2(x, z)/2π, v = 0.5 + asin(y)/π) and the
+    analytic directions ∂P/∂u, ∂P/∂v there (object space)."""
+    phi = np.arctan2(obj[..., 0], obj[..., 2])
+    lat = np.arcsin(np.clip(obj[..., 1], -1, 1))
+    uv = np.stack([0.5 + phi / (2 * np.pi), 0.5 + lat / np.pi], axis=-1)
+    dpdu = np.stack([np.cos(phi), np.zeros_like(phi), -np.sin(phi)], axis=-1)
+    dpdv = np.stack([-np.sin(lat) * np.sin(phi), np.cos(lat), -np.sin(lat) * np.cos(phi)], axis=-1)
+    return uv, dpdu, dpdv
+
+
+def _surface_detail(scene, obj, normals, textures):
+    """k_d per point and the perturbed normal, from the scene's maps evaluated as the
+    functions ``textures`` gives for their ids (uv -> rgb in [0, 1])."""
+    m = scene.material
+    albedo = None
+    if m.diffuse_map is None and m.normal_map is None and m.bump_map is None:
+        return albedo, normals
+    uv, dpdu, _ = sphere_uv_frame(obj)
+    if m.diffuse_map is not None:
+        albedo = np.asarray(m.diffuse, dtype=np.float64) * textures[m.diffuse_map](uv)
+    if m.normal_map is not None:
+        n_map = textures[m.normal_map.texture](uv) * 255.0 / 127.0 - 128.0 / 127.0  # the shaders' decoding
+        a = linear_part(scene.model)
+        if m.normal_map.space == "tangent":
+            t = dpdu @ a.T  # a surface direction moves with M
+            t = _unit(t - normals * np.sum(normals * t, axis=-1, keepdims=True))
+            b = np.cross(normals, t)
+            s = m.normal_map.strength
+            normals = _unit(t * (s * n_map[..., 0:1]) + b * (s * n_map[..., 1:2]) + normals * n_map[..., 2:3])
+        else:
+            mapped = _unit(n_map @ np.linalg.inv(a))  # (M⁻¹)ᵀ n, row-vector form
+            normals = _unit(normals + m.normal_map.strength * (mapped - normals))
+    return albedo, normals
+
+
+def _environment(scene, color, world, normals, environments):
+    env = scene.environment
+    if env is None or env.reflect is None:
+        return color
+    eye = np.asarray(scene.camera.eye, dtype=np.float64)
+    incident = _unit(world - eye)
+    r = incident - 2.0 * np.sum(normals * incident, axis=-1, keepdims=True) * normals
+    mirrored = np.asarray(env.reflect.tint) * environments[env.cubemap](r)
+    return np.clip(color + env.reflect.strength * (mirrored - color), 0.0, 1.0)
+
+
+def _analytic(scene, normal_rule: str, textures=None, environments=None) -> ReferenceImage:
     if scene.mesh.primitive != "sphere":
         raise ValueError("the analytic reference knows the sphere; use geometry='mesh'")
     origin, dirs = primary_rays(scene.camera, scene.width, scene.height)
     hit, world, obj = sphere_hits(scene.model, origin, dirs)
     normals = normals_to_world(scene.model, obj, normal_rule)
-    color = shade(scene, world, normals)
+    albedo, normals = _surface_detail(scene, obj, normals, textures or {})
+    color = shade(scene, world, normals, albedo)
+    color = _environment(scene, color, world, normals, environments or {})
     bg = np.minimum(np.asarray(scene.background, dtype=np.float64), 1.0)
     return ReferenceImage(np.where(hit[..., None], color, bg), hit, points=world, normals=normals)
 
@@ -69,12 +122,17 @@ def _mesh(scene, normal_rule: str) -> ReferenceImage:
     return ReferenceImage(np.where(hit[..., None], color, bg), hit, np.where(hit, face, -1), bary, p)
 
 
-def reference_image(scene, *, geometry: str = "analytic", normal_rule: str = "inverse_transpose") -> ReferenceImage:
+def reference_image(
+    scene, *, geometry: str = "analytic", normal_rule: str = "inverse_transpose", textures=None, environments=None
+) -> ReferenceImage:
     """``geometry="analytic"``: per-pixel lighting on the exact sphere (the truth that
     Phong shading approximates).  ``geometry="mesh"``: the scene's own triangles, lit the
-    way its ``shading`` says (flat per face, Gouraud per vertex, Phong per pixel)."""
+    way its ``shading`` says (flat per face, Gouraud per vertex, Phong per pixel).
+
+    ``textures`` maps a texture id to the function it samples, uv (..., 2) -> rgb in [0, 1];
+    ``environments`` maps a cubemap id to direction (..., 3) -> rgb (analytic sphere only)."""
     if geometry == "analytic":
-        return _analytic(scene, normal_rule)
+        return _analytic(scene, normal_rule, textures, environments)
     if geometry == "mesh":
         return _mesh(scene, normal_rule)
     raise ValueError(f"unknown geometry {geometry!r}")

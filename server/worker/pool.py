@@ -33,10 +33,12 @@ WARMUP_SCENE = {"width": 16, "height": 16, "msaa": 0}
 
 
 class _Worker:
-    def __init__(self, index: int) -> None:
+    def __init__(self, index: int, config: dict) -> None:
         self.index = index
         self.conn, child = _MP.Pipe(duplex=True)
-        self.process = _MP.Process(target=worker_main, args=(child,), name=f"shadeplay-render-{index}", daemon=True)
+        self.process = _MP.Process(
+            target=worker_main, args=(child, config), name=f"shadeplay-render-{index}", daemon=True
+        )
         self.started = time.perf_counter()
         self.process.start()
         child.close()
@@ -75,8 +77,12 @@ class RenderOutput:
 
 
 class WorkerPool:
-    def __init__(self, size: int, render_timeout_s: float, max_queue: int = 64, metrics: Metrics | None = None) -> None:
+    def __init__(
+        self, size: int, render_timeout_s: float, max_queue: int = 64, metrics: Metrics | None = None,
+        config: dict | None = None,
+    ) -> None:
         self.size = size
+        self.config = config or {}  # handed to each render process (e.g. the asset directory)
         self.render_timeout_s = render_timeout_s
         self.max_queue = max_queue
         self.metrics = metrics or Metrics()
@@ -102,7 +108,7 @@ class WorkerPool:
 
     async def _add_worker(self) -> None:
         loop = asyncio.get_running_loop()
-        worker = _Worker(self._next_index)
+        worker = _Worker(self._next_index, self.config)
         self._next_index += 1
         self._workers.add(worker)
         try:

@@ -17,9 +17,11 @@ import traceback
 from multiprocessing.connection import Connection
 
 
-def worker_main(conn: Connection) -> None:
+def worker_main(conn: Connection, config: dict | None = None) -> None:
     # Imported here so that the web process, which imports this module to spawn it,
     # never loads the GL stack.
+    from server.assets.library import Assets
+    from server.assets.store import AssetStore
     from server.encode import encode_png
     from server.errors import ShadeplayError
     from server.gpu.renderer import Renderer
@@ -27,7 +29,9 @@ def worker_main(conn: Connection) -> None:
 
     log = logging.getLogger("shadeplay.worker")
     try:
-        renderer = Renderer()
+        config = config or {}
+        assets = Assets(AssetStore(config["asset_dir"])) if config.get("asset_dir") else None
+        renderer = Renderer(assets=assets)
     except Exception as exc:  # no EGL here: say so and end, the pool reports it
         conn.send(("failed", f"{type(exc).__name__}: {exc}"))
         return

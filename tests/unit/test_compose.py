@@ -136,3 +136,24 @@ def test_cel_gradient_and_outline_are_keyed():
     assert "#define CEL_GRADIENT" not in frag.source
     assert "#define CEL_GRADIENT" in program_source(lecture)[1].source
     assert not FeatureKey.of(scene(lighting="ggx")).outline
+
+
+def test_surface_detail_only_when_asked_for():
+    """No UV or tangent attribute, sampler or cubemap in the program unless the scene uses it."""
+    plain_v, plain_f = _sources()
+    for text in ("a_uv", "a_tangent", "sampler2D", "samplerCube", "u_environment", "v_tangent"):
+        assert text not in plain_v.source + plain_f.source, text
+    v, f = _sources(material={"diffuse_map": "builtin:checker"})
+    assert "a_uv" in v.source and "u_diffuse_map" in f.source
+    assert "a_tangent" not in v.source and "samplerCube" not in f.source and "u_normal_map" not in f.source
+    v, f = _sources(material={"normal_map": {"texture": "builtin:bricks-normal"}})
+    assert "layout(location = 2) in vec4 a_tangent" in v.source and "u_normal_map" in f.source
+    assert "u_diffuse_map" not in f.source
+    v, f = _sources(material={"normal_map": {"texture": "builtin:bricks-normal", "space": "object"}})
+    assert "a_tangent" not in v.source and "u_normal_map" in f.source
+    v, f = _sources(material={"bump_map": {"texture": "builtin:bricks"}})
+    assert "a_tangent" in v.source  # a bump map becomes a tangent-space normal map
+    v, f = _sources(environment={"cubemap": "builtin:sky", "skybox": True})
+    assert "samplerCube" not in f.source  # a skybox alone: its own program, the mesh's has none
+    v, f = _sources(environment={"cubemap": "builtin:sky", "reflect": {}})
+    assert "uniform samplerCube u_environment" in f.source and "a_uv" not in v.source

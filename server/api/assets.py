@@ -1,0 +1,112 @@
+"""POST /v1/assets (multipart upload) and GET /v1/assets/{id} (metadata)."""
+
+from __future__ import annotations
+
+from fastapi import APIRouter, Request
+from fastapi.responses import JSONResponse
+from starlette.datastructures import UploadFile
+
+from server.api.body import read_body
+from server.api.deps import AssetsDep, SettingsDep
+from server.assets import builtin
+from server.assets.ingest import CUBE_FACES, IMAGE_FORMATS, MESH_FORMATS, extension, read_cubemap_faces, read_image, read_mesh, split_cross
+from server.errors import ShadeplayError
+
+router = APIRouter(tags=["assets"])
+
+UPLOAD_BODY = {
+    "requestBody": {
+        "required": True,
+        "content": {
+            "multipart/form-data": {
+                "schema": {
+                    "type": "object",
+                    "properties": {
+                        "kind": {"type": "string", "enum": ["mesh", "image", "cubemap"],
+                                 "description": "optional: inferred from the file name, or cubemap when six faces come"},
+                        "file": {"type": "string", "format": "binary",
+                                 "description": "a mesh (OBJ, PLY, STL, GLB), an image (PNG, JPEG) or a horizontal-cross cubemap"},
+                        **{f: {"type": "string", "format": "binary", "description": f"cube face {f}"} for f in CUBE_FACES},
+                    },
+                }
+            }
+        },
+    }
+}
+
+
+async def _form(request: Request, limit: int):
+    """The multipart form, read with the upload limit enforced while reading."""
+    try:
+        body = await read_body(request, limit)
+    except ShadeplayError as exc:
+        exc.message = f"the upload is over the limit of {limit} bytes (SHADEPLAY_MAX_UPLOAD_BYTES)"
+        raise
+
+    async def receive():
+        return {"type": "http.request", "body": body, "more_body": False}
+
+    try:
+        return await Request(request.scope, receive).form(max_files=len(CUBE_FACES) + 1, max_fields=4)
+    except Exception as exc:  # malformed multipart: the client's
+        raise ShadeplayError("invalid_upload", f"the body is not a readable multipart form: {exc}"[:300]) from None
+
+
+@router.post("/v1/assets", openapi_extra=UPLOAD_BODY, status_code=201, responses={200: {"description": "already stored"}})
+async def upload(request: Request, assets: AssetsDep, settings: SettingsDep) -> JSONResponse:
+    if not request.headers.get("content-type", "").startswith("multipart/form-data"):
+        raise ShadeplayError("invalid_upload", "upload assets as multipart/form-data (a 'file' field, or six cube faces)")
+    form = await _form(request, settings.max_upload_bytes)
+    files = {k: v for k, v in form.multi_items() if isinstance(v, UploadFile)}
+    kind = form.get("kind")
+    if kind is not None and kind not in ("mesh", "image", "cubemap"):
+        raise ShadeplayError("validation_error", "kind: one of mesh, image, cubemap", loc=["kind"])
+    side = settings.max_texture_side
+    unexpected = sorted(set(files) - set(CUBE_FACES) - {"file"})
+    if unexpected:
+        raise ShadeplayError(
+            "validation_error", f"{unexpected[0]}: unexpected file field; send 'file' or the faces {', '.join(CUBE_FACES)}",
+            loc=[unexpected[0]],
+        )
+    faces = {k: v for k, v in files.items() if k in CUBE_FACES}
+    if faces and "file" in files:
+        raise ShadeplayError("validation_error", "file: send either one file or six cube faces, not both", loc=["file"])
+    if faces:
+        data = {k: await v.read() for k, v in faces.items()}
+        cube = read_cubemap_faces(data, side)
+        arrays, meta, kind = {"faces": cube}, {"face_size": int(cube.shape[1])}, "cubemap"
+    elif "file" in files:
+        upload_file = files["file"]
+        data = await upload_file.read()
+        ext = extension(upload_file.filename)
+        kind = kind or ("mesh" if ext in MESH_FORMATS else "image" if ext in IMAGE_FORMATS else None)
+        if kind is None:
+            raise ShadeplayError(
+                "validation_error",
+                f"file: cannot tell the kind of {upload_file.filename!r}; name it .obj/.ply/.stl/.glb/.png/.jpg or send kind",
+                loc=["file"],
+            )
+        if kind == "mesh":
+            arrays, meta = read_mesh(data, ext, settings.max_mesh_faces)
+        else:
+            pixels = read_image(data, "file", side)
+            if kind == "image":
+                arrays, meta = {"pixels": pixels}, {"width": int(pixels.shape[1]), "height": int(pixels.shape[0])}
+            else:
+                cube = split_cross(pixels)
+                arrays, meta = {"faces": cube}, {"face_size": int(cube.shape[1])}
+    else:
+        raise ShadeplayError("validation_error", "send a 'file' field, or six cube faces px nx py ny pz nz", loc=["file"])
+    asset_id, created = assets.store.put(kind, arrays, meta)
+    return JSONResponse(assets.meta(asset_id), status_code=201 if created else 200)
+
+
+@router.get("/v1/assets")
+async def list_assets(assets: AssetsDep) -> dict:
+    names = sorted(list(builtin.IMAGES) + list(builtin.CUBEMAPS) + list(builtin.MESHES))
+    return {"builtin": [assets.meta(builtin.BUILTIN + n) for n in names], "uploaded": assets.store.ids()}
+
+
+@router.get("/v1/assets/{asset_id}")
+async def asset_meta(asset_id: str, assets: AssetsDep) -> dict:
+    return assets.meta(asset_id)
