@@ -130,14 +130,14 @@ class FeatureKey:
         return name
 
 
-@dataclass(frozen=True)
-class OutlineKey:
-    """The cel outline's own small program (shaders/outline.*): it needs no features."""
+class _FixedProgram:
+    """A program with no features: its templates, no defines, every include as named."""
 
-    templates = ("outline.vert", "outline.frag")
+    templates: tuple[str, str] = ("", "")
+    name = ""
 
     def to_dict(self) -> dict:
-        return {"program": "outline"}
+        return {"program": self.name}
 
     def defines(self) -> list[tuple[str, str | None]]:
         return []
@@ -147,16 +147,16 @@ class OutlineKey:
 
 
 @dataclass(frozen=True)
-class SkyboxKey:
+class OutlineKey(_FixedProgram):
+    """The cel outline's own small program (shaders/outline.*)."""
+
+    templates = ("outline.vert", "outline.frag")
+    name = "outline"
+
+
+@dataclass(frozen=True)
+class SkyboxKey(_FixedProgram):
     """The skybox's own program (shaders/skybox.*)."""
 
     templates = ("skybox.vert", "skybox.frag")
-
-    def to_dict(self) -> dict:
-        return {"program": "skybox"}
-
-    def defines(self) -> list[tuple[str, str | None]]:
-        return []
-
-    def chunk_for(self, name: str, stage: Stage) -> str | None:
-        return name
+    name = "skybox"
