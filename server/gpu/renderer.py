@@ -65,6 +65,7 @@ class Renderer:
         self.info = gl_info(self.ctx)
         self.assets = assets
         self.programs = ProgramCache(self.ctx)
+        self.programs.on_evict = self._forget_program
         self.meshes = MeshCache(self.ctx, assets)
         self.textures = TextureCache(self.ctx)
         # Filter across cube faces (the lecture's GL_TEXTURE_CUBE_MAP_SEAMLESS).
@@ -73,6 +74,10 @@ class Renderer:
         self._vaos: OrderedDict[tuple, moderngl.VertexArray] = OrderedDict()
         self._targets: OrderedDict[tuple, _Targets] = OrderedDict()
         self._toon_luts: OrderedDict[tuple, moderngl.Texture] = OrderedDict()
+
+    def _forget_program(self, key) -> None:
+        for stale in [k for k in self._vaos if k[0] == key]:
+            self._vaos.pop(stale).release()
 
     def _bind_textures(self, scene: Scene, key: FeatureKey, program) -> None:
         m = scene.material

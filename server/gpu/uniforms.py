@@ -105,6 +105,14 @@ def scene_uniforms(scene: Scene) -> dict[str, object]:
             u["u_reflect_tint"] = env.reflect.tint
             u["u_reflect_strength"] = env.reflect.strength
 
+    if scene.shader is not None:
+        # A student's shader reads the classic material and loops over the light counts.
+        u["u_material.diffuse"] = m.diffuse
+        u["u_material.specular"] = m.specular
+        u["u_material.shininess"] = m.shininess
+        for kind in ("directional", "point", "spot"):
+            u[f"u_num_{kind}_lights"] = sum(light.type == kind for light in scene.lights)
+
     counts = {"directional": 0, "point": 0, "spot": 0}
     for light in scene.lights:
         kind = light.type
@@ -131,6 +139,10 @@ def write_uniforms(program, values: dict[str, object]) -> int:
     written = 0
     for name, value in values.items():
         if name not in program:
+            continue
+        if isinstance(value, int):
+            program[name].value = value  # an int uniform (light counts)
+            written += 1
             continue
         arr = np.asarray(value, dtype=np.float64)
         if arr.ndim == 2:

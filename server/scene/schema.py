@@ -8,6 +8,7 @@ field, so that the error's ``loc`` names the field a student has to change.
 from __future__ import annotations
 
 import math
+import re
 from typing import Annotated, Literal, Union
 
 from pydantic import (
@@ -330,6 +331,42 @@ class Environment(Strict):
     reflect: Reflect | None = None
 
 
+# --- student shaders -----------------------------------------------------------
+
+MAX_SHADER_BYTES = 64 * 1024
+_INCLUDE_LINE = re.compile(r"^[ \t]*#[ \t]*include\b", re.MULTILINE)
+
+
+def _student_source(v: str | None, info: ValidationInfo) -> str | None:
+    if v is None:
+        return v
+    if len(v.encode()) > MAX_SHADER_BYTES:
+        raise ValueError(f"the {info.field_name} shader is {len(v.encode())} bytes, over the limit of {MAX_SHADER_BYTES}")
+    m = _INCLUDE_LINE.search(v)
+    if m:
+        line = v.count("\n", 0, m.start()) + 1
+        raise ValueError(f"line {line}: #include is not available; paste the code in (docs/shader-interface.md)")
+    if "\x00" in v:
+        raise ValueError("the source contains a NUL character")
+    return v
+
+
+class Shader(Strict):
+    """A student's GLSL (#version 410 core) for either stage; the built-in one runs for the
+    other.  The interface is docs/shader-interface.md."""
+
+    vertex: str | None = None
+    fragment: str | None = None
+
+    _check = field_validator("vertex", "fragment")(_student_source)
+
+    @model_validator(mode="after")
+    def _at_least_one(self) -> "Shader":
+        if self.vertex is None and self.fragment is None:
+            raise ValueError("give a vertex or a fragment shader (or both)")
+        return self
+
+
 # --- the scene -----------------------------------------------------------------
 
 CLASSIC_MODELS = ("lambert", "phong", "blinn_phong")
@@ -358,6 +395,7 @@ class Scene(Strict):
     background: Color = (0.1, 0.1, 0.1)
     cel: Cel | None = Field(None, description='settings of lighting "cel" (defaults: the lecture\'s)')
     environment: Environment | None = None
+    shader: Shader | None = Field(None, description="student GLSL replacing a built-in stage")
 
     # The configured limits come in through the validation context (server.scene.parse).
     @field_validator("width", "height")

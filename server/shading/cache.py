@@ -1,36 +1,92 @@
 """Compiled programs, one per FeatureKey per GL context.
 
 pyrender keys its cache on the context and the sorted defines; here the cache belongs to
-the context's renderer, so the key alone is enough.  Counters let tests and metrics see
-whether a render compiled anything.
+the context's renderer, so the key alone is enough.  Built-in keys are few and kept;
+programs with a student's source are kept in a bounded LRU (a class can send hundreds).
+A student's compile or link error becomes a ``shader_compile_error`` naming stage and line.
 """
 
 from __future__ import annotations
 
+import re
+from collections import OrderedDict
+from typing import Callable
+
 import moderngl
 
+from server.errors import ShadeplayError
 from server.shading.compose import program_source
-from server.shading.features import FeatureKey
+
+# Mesa: "0:12(5): error: `foo' undeclared"; other drivers write "ERROR: 0:12: ...".
+_MESSAGE = re.compile(r"^\s*(?:ERROR:\s*)?(\d+):(\d+)(?:\((\d+)\))?:\s*(error|warning)?:?\s*(.*)$", re.IGNORECASE)
+_STAGE_HEADER = {"vertex_shader": "vertex", "fragment_shader": "fragment"}
+
+
+def parse_gl_errors(text: str) -> list[dict]:
+    """moderngl's compile/link error text -> [{"stage", "line", "column", "message"}]."""
+    errors: list[dict] = []
+    stage = "link" if "Linker failed" in text else None
+    for raw in text.splitlines():
+        line = raw.strip()
+        if line in _STAGE_HEADER:
+            stage = _STAGE_HEADER[line]
+            continue
+        if not line or set(line) <= {"="} or line.startswith("GLSL "):
+            continue
+        m = _MESSAGE.match(line)
+        if m:
+            if (m.group(4) or "error").lower() != "error":
+                continue
+            errors.append({"stage": stage or "unknown", "line": int(m.group(2)),
+                           "column": int(m.group(3)) if m.group(3) else None, "message": m.group(5)})
+        elif "error" in line.lower():
+            errors.append({"stage": stage or "link", "line": None, "column": None, "message": line})
+    return errors
 
 
 class ProgramCache:
-    def __init__(self, ctx: moderngl.Context) -> None:
+    def __init__(self, ctx: moderngl.Context, max_custom: int = 64) -> None:
         self.ctx = ctx
-        self._programs: dict[FeatureKey, moderngl.Program] = {}
+        self._programs: dict = {}
+        self._custom: OrderedDict = OrderedDict()
+        self.max_custom = max_custom
+        self.on_evict: Callable[[object], None] | None = None
         self.compiles = 0
         self.hits = 0
 
-    def get(self, key: FeatureKey) -> tuple[moderngl.Program, bool]:
+    def get(self, key) -> tuple[moderngl.Program, bool]:
         """The program for ``key`` and whether it had to be compiled now."""
-        program = self._programs.get(key)
+        custom = getattr(key, "custom", False)
+        table = self._custom if custom else self._programs
+        program = table.get(key)
         if program is not None:
             self.hits += 1
+            if custom:
+                self._custom.move_to_end(key)
             return program, False
         vertex, fragment = program_source(key)
-        program = self.ctx.program(vertex_shader=vertex.source, fragment_shader=fragment.source)
-        self._programs[key] = program
+        try:
+            program = self.ctx.program(vertex_shader=vertex.source, fragment_shader=fragment.source)
+        except moderngl.Error as exc:
+            if not custom:
+                raise  # a built-in program that does not compile is our bug
+            errors = parse_gl_errors(str(exc)) or [{"stage": "link", "line": None, "column": None, "message": str(exc)[-500:]}]
+            first = errors[0]
+            where = f"{first['stage']} shader line {first['line']}" if first["line"] else f"{first['stage']}"
+            raise ShadeplayError(
+                "shader_compile_error", f"the shader does not compile: {where}: {first['message']}", errors=errors
+            ) from None
+        table[key] = program
         self.compiles += 1
+        while len(self._custom) > self.max_custom:
+            old_key, old = self._custom.popitem(last=False)
+            if self.on_evict is not None:
+                self.on_evict(old_key)
+            old.release()
         return program, True
 
     def __len__(self) -> int:
-        return len(self._programs)
+        return len(self._programs) + len(self._custom)
+
+    def __contains__(self, key) -> bool:
+        return key in self._programs or key in self._custom

@@ -69,7 +69,19 @@ class _Composer:
         return out
 
 
+def student_stage(source: str) -> ComposedShader:
+    """A student's source runs as written; without a #version line it gets ours, and
+    `#line 1` keeps every line number the student's own."""
+    first = next((line for line in source.splitlines() if line.strip()), "")
+    if first.lstrip().startswith("#version"):
+        return ComposedShader(source, ["student"])
+    return ComposedShader(f"{GLSL_VERSION}\n#line 1 0\n{source}", ["student"])
+
+
 def compose(key: FeatureKey | OutlineKey, stage: Stage) -> ComposedShader:
+    custom = getattr(key, f"custom_{stage}", None)
+    if custom is not None:
+        return student_stage(custom)
     template = key.templates[0] if stage == "vertex" else key.templates[1]
     composer = _Composer(key, stage)
     body = composer.expand(template)

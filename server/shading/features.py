@@ -8,6 +8,7 @@ needs (three.js's ``USE_*`` prefix, done by omission instead of ``#ifdef``).
 
 from __future__ import annotations
 
+import hashlib
 from dataclasses import asdict, dataclass
 from typing import Literal
 
@@ -36,6 +37,9 @@ class FeatureKey:
     normal_map: str = ""
     environment: bool = False
     skybox: bool = False
+    # A student's own source for a stage (None: the built-in one).
+    custom_vertex: str | None = None
+    custom_fragment: str | None = None
 
     @classmethod
     def of(cls, scene: Scene) -> "FeatureKey":
@@ -57,10 +61,20 @@ class FeatureKey:
             normal_map=m.normal_map.space if m.normal_map else ("tangent" if m.bump_map else ""),
             environment=env is not None and env.reflect is not None,
             skybox=env is not None and env.skybox,
+            custom_vertex=scene.shader.vertex if scene.shader else None,
+            custom_fragment=scene.shader.fragment if scene.shader else None,
         )
 
     def to_dict(self) -> dict:
-        return asdict(self)
+        d = asdict(self)
+        for stage in ("custom_vertex", "custom_fragment"):  # a digest, not the whole source
+            if d[stage] is not None:
+                d[stage] = "sha256:" + hashlib.sha256(d[stage].encode()).hexdigest()
+        return d
+
+    @property
+    def custom(self) -> bool:
+        return self.custom_vertex is not None or self.custom_fragment is not None
 
     templates = ("mesh.vert", "mesh.frag")
 

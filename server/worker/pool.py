@@ -188,10 +188,10 @@ class WorkerPool:
         if reply[0] == "ok":
             self.rendered += 1
             return RenderOutput(reply[1], reply[2], queue_ms)
-        _, etype, message = reply
+        _, etype, message, *extra = reply
         if etype == "internal_error":
             raise RenderFailed(message)
-        raise ShadeplayError(etype, message)
+        raise ShadeplayError(etype, message, errors=extra[0] if extra else None)
 
     async def info(self) -> dict:
         reply, _ = await self._call(("info",))

@@ -74,7 +74,7 @@ def worker_main(conn: Connection, config: dict | None = None) -> None:
             }
             conn.send(("ok", png, meta))
         except ShadeplayError as exc:
-            conn.send(("error", exc.type, exc.message))
+            conn.send(("error", exc.type, exc.message, exc.errors))
         except Exception:
             log.error("render failed:\n%s", traceback.format_exc())
             conn.send(("error", "internal_error", "the render process failed; see the service log"))

@@ -286,3 +286,49 @@ def test_readyz_fails_until_a_worker_has_rendered():
     assert bare.post("/v1/render", json={}).status_code == 503
     with TestClient(app) as started:
         assert started.get("/readyz").status_code == 200
+
+
+# --- student shaders under the render timeout -------------------------------------
+
+ENDLESS = "#version 410 core\nout vec4 c;\nvoid main() {\n    float x = gl_FragCoord.x;\n    while (true) { x = sin(x) + 1.0; if (x > 3.0) break; }\n    c = vec4(x);\n}\n"
+# Bounded by a documented uniform the student "sets huge" through the scene.
+HUGE_LOOP = """#version 410 core
+struct Material { vec3 ambient; vec3 diffuse; vec3 specular; float shininess; };
+uniform Material u_material;
+out vec4 c;
+void main() {
+    float acc = 0.0;
+    for (int i = 0; i < int(u_material.shininess); ++i) { acc = fract(acc * 1.0001 + sin(float(i))); }
+    c = vec4(acc);
+}
+"""
+
+
+@pytest.mark.parametrize("shader, material", [(ENDLESS, {}), (HUGE_LOOP, {"shininess": 2.0e9})], ids=["while-true", "huge-uniform-bound"])
+def test_looping_student_shader_is_stopped_while_others_render(live, shader, material):
+    result = {}
+
+    def student():
+        t0 = time.monotonic()
+        r = live.client.post("/v1/render", json={"width": 256, "height": 256, "material": material, "shader": {"fragment": shader}})
+        result["r"] = (r, time.monotonic() - t0)
+
+    t = threading.Thread(target=student)
+    t.start()
+    time.sleep(0.3)
+    normal = [live.client.post("/v1/render", json=dict(SMALL, width=70 + i)) for i in range(5)]
+    t.join(60)
+    r, took = result["r"]
+    assert r.status_code == 504 and r.json()["type"] == "render_timeout", r.text
+    assert took < TIMEOUT_S + 5
+    assert all(x.status_code == 200 for x in normal)
+    _wait_workers(live, 2)
+    assert live.client.post("/v1/render", json=SMALL).status_code == 200
+
+
+def test_compile_errors_over_http(live):
+    r = live.client.post("/v1/render", json={"shader": {"fragment": "#version 410 core\nout vec4 c;\nvoid main() { c = vec4(foo); }"}})
+    assert r.status_code == 422
+    body = r.json()
+    assert body["type"] == "shader_compile_error" and body["errors"][0] == {
+        "stage": "fragment", "line": 3, "column": 24, "message": "`foo' undeclared"}

@@ -1,0 +1,98 @@
+"""Student shaders: the documented interface works, errors point at the student's lines."""
+
+from __future__ import annotations
+
+from pathlib import Path
+
+import numpy as np
+import pytest
+
+from server.errors import ShadeplayError
+from tests.support import scene
+
+EXAMPLES = Path(__file__).resolve().parents[2] / "docs" / "examples"
+LECTURE_FRAG = (EXAMPLES / "blinn_phong.frag").read_text()
+PASSTHROUGH_VERT = (EXAMPLES / "passthrough.vert").read_text()
+
+
+@pytest.mark.parametrize(
+    "extra",
+    [
+        {},
+        {"lights": [{"type": "point", "position": [2, 3, 4]}, {"type": "point", "position": [-3, 1, 2], "diffuse": [0.3, 0.6, 0.2]}]},
+        {"material": {"preset": "gold"}, "mesh": {"primitive": "torus"}, "model": {"rotate_deg": [50, 0, 0]}},
+    ],
+)
+def test_lecture_example_renders_like_the_builtin(renderer, extra):
+    builtin = renderer.render(scene(width=128, height=128, **extra)).pixels
+    student = renderer.render(scene(width=128, height=128, shader={"fragment": LECTURE_FRAG}, **extra)).pixels
+    both = renderer.render(scene(width=128, height=128, shader={"fragment": LECTURE_FRAG, "vertex": PASSTHROUGH_VERT}, **extra)).pixels
+    assert np.array_equal(builtin, student) and np.array_equal(builtin, both)
+
+
+def _compile_error(renderer, fragment):
+    with pytest.raises(ShadeplayError) as info:
+        renderer.render(scene(width=8, height=8, shader={"fragment": fragment}))
+    assert info.value.type == "shader_compile_error" and info.value.status == 422
+    return info.value.errors
+
+
+def test_error_on_the_first_line(renderer):
+    errors = _compile_error(renderer, "#version 410 core oops\nout vec4 c;\nvoid main() { c = vec4(1.0); }\n")
+    assert errors[0]["line"] == 1 and errors[0]["stage"] == "fragment"
+
+
+def test_error_on_the_first_line_without_version(renderer):
+    errors = _compile_error(renderer, "vec4 c = undefined_thing;\nvoid main() {}\n")
+    assert errors[0]["line"] == 1
+
+
+def test_error_on_the_last_line(renderer):
+    src = "#version 410 core\nout vec4 c;\nvoid main() {\n    c = vec4(1.0);\n}\nfloat broken() { return nope; }"
+    errors = _compile_error(renderer, src)
+    assert errors[0]["line"] == 6
+
+
+def test_error_after_a_multi_line_comment(renderer):
+    src = "#version 410 core\n/* one\n   two\n   three */\nout vec4 c;\nvoid main() {\n    c = vec4(1.0)\n}\n"
+    errors = _compile_error(renderer, src)
+    assert errors[0]["line"] == 8  # the missing ';' is reported where the parser stops
+
+
+def test_vertex_stage_errors_name_the_stage(renderer):
+    with pytest.raises(ShadeplayError) as info:
+        renderer.render(scene(width=8, height=8, shader={"vertex": "#version 410 core\nvoid main() { gl_Position = vec4(x); }"}))
+    assert info.value.errors[0]["stage"] == "vertex" and info.value.errors[0]["line"] == 2
+
+
+def test_a_failed_compile_leaves_the_renderer_working(renderer):
+    _compile_error(renderer, "garbage")
+    assert renderer.render(scene(width=8, height=8)).pixels.shape == (8, 8, 3)
+
+
+@pytest.mark.parametrize(
+    "shader, fragment_of_message",
+    [
+        ({"fragment": '#version 410 core\n#include "/etc/passwd"\n'}, "line 2: #include"),
+        ({"fragment": "  # include <x>\n"}, "#include"),
+        ({"fragment": "x" * (64 * 1024 + 1)}, "limit of 65536"),
+        ({}, "vertex or a fragment"),
+        ({"fragment": "void main(){}\x00"}, "NUL"),
+    ],
+)
+def test_source_rules(shader, fragment_of_message):
+    with pytest.raises(ShadeplayError) as info:
+        scene(shader=shader)
+    assert info.value.status == 422 and fragment_of_message in info.value.message
+
+
+def test_student_programs_are_cached_and_bounded(renderer):
+    from server.gpu.renderer import Renderer
+
+    r = Renderer()
+    r.programs.max_custom = 3
+    for i in range(5):
+        src = LECTURE_FRAG.replace("clamp(result, 0.0, 1.0)", f"clamp(result * {1 + i * 0.01:.2f}, 0.0, 1.0)")
+        r.render(scene(width=16, height=16, shader={"fragment": src}))
+        assert not r.render(scene(width=16, height=16, shader={"fragment": src})).compiled  # cached
+    assert len(r.programs._custom) == 3
