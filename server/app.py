@@ -2,6 +2,8 @@
 
 from __future__ import annotations
 
+import asyncio
+import contextlib
 import logging
 import time
 import uuid
@@ -13,10 +15,11 @@ from fastapi.openapi.utils import get_openapi
 from fastapi.staticfiles import StaticFiles
 
 from server import __version__
-from server.api import assets, batch, errors, health, meta, render, shader
+from server.api import assets, batch, errors, grade, health, meta, render, shader
 from server.assets.library import Assets
 from server.assets.store import AssetStore
 from server.config import Settings, get_settings
+from server.jobs import JobStore
 from server.logs import configure_logging, request_id_var
 from server.metrics import Metrics
 from server.png_cache import PngCache
@@ -42,9 +45,17 @@ def create_app(settings: Settings | None = None) -> FastAPI:
         await pool.start()
         app.state.render_service = RenderService(pool, PngCache(settings.png_cache_bytes), metrics)
         app.state.pool = pool
+        requeued = app.state.jobs.requeue_interrupted()
+        if requeued:
+            logging.getLogger("shadeplay.jobs").warning("re-queued %d grading jobs a stop interrupted", requeued)
+        app.state.job_wakeup = asyncio.Event()
+        runner = asyncio.create_task(grade.run_jobs(app))
         try:
             yield
         finally:
+            runner.cancel()
+            with contextlib.suppress(asyncio.CancelledError):
+                await runner
             app.state.pool = None
             await pool.close()
 
@@ -53,6 +64,7 @@ def create_app(settings: Settings | None = None) -> FastAPI:
     app.state.metrics = metrics
     app.state.pool = None
     app.state.assets = Assets(AssetStore(settings.asset_dir))
+    app.state.jobs = JobStore(settings.jobs_db)
     errors.install(app)
 
     @app.middleware("http")
@@ -82,7 +94,7 @@ def create_app(settings: Settings | None = None) -> FastAPI:
         )
         return response
 
-    for module in (render, batch, shader, assets, meta, health):
+    for module in (render, batch, shader, assets, grade, meta, health):
         app.include_router(module.router)
 
     def openapi() -> dict:

@@ -39,6 +39,8 @@ class Settings(BaseSettings):
 
     # Where uploaded assets live (content-addressed .npz files; survive restarts).
     asset_dir: str = "./data/assets"
+    # Grading jobs (POST /v1/grade with "async": true) persist here.
+    jobs_db: str = "./data/jobs.sqlite3"
 
     # Recent PNGs kept in memory, keyed by ETag; 0 turns the cache off.
     png_cache_bytes: int = Field(64 * MiB, ge=0)

@@ -7,6 +7,7 @@ import pytest
 
 # Uploaded assets of the test run go to a directory of its own, never ./data/assets.
 os.environ.setdefault("SHADEPLAY_ASSET_DIR", tempfile.mkdtemp(prefix="shadeplay-assets-"))
+os.environ.setdefault("SHADEPLAY_JOBS_DB", os.path.join(tempfile.mkdtemp(prefix="shadeplay-jobs-"), "jobs.sqlite3"))
 
 
 @pytest.fixture(scope="session")

@@ -1,0 +1,141 @@
+"""Grading: render a submission and a reference over the instructor's scenes, compare.
+
+A request names a submission (fields laid over each scene: usually ``{"shader": …}``), a
+reference (fields laid over each scene — a built-in variant such as
+``{"lighting": "blinn_phong"}`` or a reference shader — or ``{"image": id}`` /
+``{"images": [ids]}`` of uploaded reference images), up to 32 scenes, a metric and its
+threshold.  Every scene gets all metrics, pass/fail on the chosen one, a heatmap and, when
+it fails, a reason.  Nothing in a result depends on time or order, so a re-run gives the
+same bytes.
+"""
+
+from __future__ import annotations
+
+import asyncio
+import copy
+from typing import Any, Awaitable, Callable
+
+import numpy as np
+
+from server.encode import decode_png
+from server.errors import RenderFailed, ShadeplayError
+from server.quality.metrics import METRICS, compare, passes, reason
+from server.scene.parse import parse_scene
+
+MAX_SCENES = 32
+# Chosen from the measured margins of the student-mistake corpus (docs/autograding.md).
+DEFAULT_THRESHOLDS = {"flip": 0.01, "psnr": 50.0, "max_abs": 4, "ssim": 0.995}
+
+
+def overlay(base: Any, top: Any) -> Any:
+    """``top``'s fields laid over ``base``'s, objects merged key by key, the rest replaced."""
+    if isinstance(base, dict) and isinstance(top, dict):
+        out = copy.deepcopy(base)
+        for k, v in top.items():
+            out[k] = overlay(out.get(k), v) if k in out else copy.deepcopy(v)
+        return out
+    return copy.deepcopy(top)
+
+
+def _bad(message: str, loc: list) -> ShadeplayError:
+    return ShadeplayError("validation_error", f"{'.'.join(map(str, loc))}: {message}", loc=loc)
+
+
+def check_request(body: Any) -> dict:
+    """The request's envelope (each scene is validated when it is graded)."""
+    if not isinstance(body, dict):
+        raise _bad("a grade request is a JSON object", [])
+    allowed = {"submission", "reference", "scenes", "metric", "threshold", "tolerance", "async"}
+    for k in body:
+        if k not in allowed:
+            raise _bad(f"unknown field; the fields are {', '.join(sorted(allowed))}", [k])
+    for k in ("submission", "reference"):
+        if not isinstance(body.get(k), dict):
+            raise _bad("required: an object of scene fields (or, for reference, {\"image\": id})", [k])
+    scenes = body.get("scenes", [{}])
+    if not isinstance(scenes, list) or not scenes or not all(isinstance(s, dict) for s in scenes):
+        raise _bad("a list of 1 to 32 scene objects", ["scenes"])
+    if len(scenes) > MAX_SCENES:
+        raise _bad(f"{len(scenes)} scenes is over the limit of {MAX_SCENES}", ["scenes"])
+    metric = body.get("metric", "flip")
+    if metric not in METRICS:
+        raise _bad(f"one of {', '.join(METRICS)}", ["metric"])
+    threshold = body.get("threshold", DEFAULT_THRESHOLDS[metric])
+    if isinstance(threshold, bool) or not isinstance(threshold, (int, float)) or threshold != threshold:
+        raise _bad("a number", ["threshold"])
+    tolerance = body.get("tolerance", 2)
+    if isinstance(tolerance, bool) or not isinstance(tolerance, int) or not 0 <= tolerance <= 255:
+        raise _bad("an integer number of 8-bit levels, 0 to 255", ["tolerance"])
+    ref = body["reference"]
+    if "images" in ref and (not isinstance(ref["images"], list) or len(ref["images"]) != len(scenes)):
+        raise _bad("one reference image id per scene", ["reference", "images"])
+    return {"submission": body["submission"], "reference": ref, "scenes": scenes, "metric": metric,
+            "threshold": float(threshold), "tolerance": tolerance, "async": bool(body.get("async", False))}
+
+
+RenderFn = Callable[[Any], Awaitable[bytes]]
+
+
+async def grade(
+    request: dict, render: RenderFn, settings, assets, progress: Callable[[int], None] | None = None, concurrency: int = 2
+) -> dict:
+    metric, threshold, tolerance = request["metric"], request["threshold"], request["tolerance"]
+    ref_spec = request["reference"]
+
+    async def reference_pixels(index: int, base: dict) -> np.ndarray:
+        image_id = ref_spec.get("image") or (ref_spec.get("images") or [None] * (index + 1))[index]
+        if image_id:
+            try:
+                meta = assets.meta(image_id)
+            except ShadeplayError:
+                raise _bad(f"no asset {image_id!r}", ["reference", "image"]) from None
+            if meta["kind"] != "image":
+                raise _bad(f"{image_id} is a {meta['kind']}, not an image", ["reference", "image"])
+            return assets.image(image_id)
+        scene = parse_scene(overlay(base, ref_spec), settings, prefix=("scenes", index), assets=assets)
+        return decode_png(await render(scene))
+
+    async def one(index: int, base: dict) -> dict:
+        entry: dict = {"index": index}
+        try:
+            ref = await reference_pixels(index, base)
+        except ShadeplayError as exc:
+            return entry | {"passed": False, "error": exc.to_dict(), "reason": f"the reference could not be rendered: {exc.message}"}
+        try:
+            sub_scene = parse_scene(overlay(base, request["submission"]), settings, prefix=("scenes", index), assets=assets)
+            sub = decode_png(await render(sub_scene))
+        except ShadeplayError as exc:
+            return entry | {"passed": False, "error": exc.to_dict(), "reason": exc.message}
+        except RenderFailed as exc:
+            return entry | {"passed": False, "error": {"type": "render_failed", "message": str(exc)}, "reason": str(exc)}
+        if ref.shape != sub.shape:
+            msg = f"the reference image is {ref.shape[1]}×{ref.shape[0]}, the render {sub.shape[1]}×{sub.shape[0]}"
+            return entry | {"passed": False, "error": {"type": "size_mismatch", "message": msg}, "reason": msg}
+        c = await asyncio.to_thread(compare, ref, sub, tolerance)
+        ok = passes(metric, getattr(c, metric), threshold)
+        out = entry | {"passed": ok, **c.scores(), "heatmap": c.heatmap_data_url()}
+        out["reason"] = None if ok else reason(metric, c, threshold, tolerance)
+        return out
+
+    gate = asyncio.Semaphore(concurrency)
+    finished = 0
+
+    async def gated(index: int, base: dict) -> dict:
+        nonlocal finished
+        async with gate:  # as many scenes at once as there are render processes
+            result = await one(index, base)
+        finished += 1
+        if progress is not None:
+            progress(finished)
+        return result
+
+    results = await asyncio.gather(*(gated(i, b) for i, b in enumerate(request["scenes"])))
+    passed = sum(r["passed"] for r in results)
+    return {
+        "metric": metric,
+        "threshold": threshold,
+        "tolerance": tolerance,
+        "score": passed / len(results),
+        "passed": passed == len(results),
+        "scenes": results,
+    }

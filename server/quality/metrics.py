@@ -1,0 +1,97 @@
+"""Image metrics for grading and comparing renders (8-bit RGB images, values as displayed).
+
+* FLIP (NVIDIA's ꟻLIP, the ``flip-evaluator`` package): mean of the per-pixel perceptual
+  error in [0, 1], LDR, the images taken as the sRGB values a screen shows (which is what
+  our un-gamma'd output is), at its default 67 pixels per degree.
+* PSNR in dB over RGB in [0, 1]; identical images are reported as 100 dB (JSON has no ∞).
+* max_abs: the largest channel difference, in 8-bit levels (0–255).
+* over_tolerance_pct: % of pixels whose largest channel difference exceeds ``tolerance``
+  levels.
+* SSIM (scikit-image, Wang et al. 2004: 7×7 window, per channel, averaged), data range 1.
+"""
+
+from __future__ import annotations
+
+import base64
+import io
+import math
+from dataclasses import asdict, dataclass
+
+import numpy as np
+from PIL import Image
+
+PSNR_IDENTICAL_DB = 100.0
+METRICS = ("flip", "psnr", "max_abs", "ssim")
+# Which way each metric passes: FLIP and max_abs at or below, PSNR and SSIM at or above.
+LOWER_IS_BETTER = {"flip": True, "max_abs": True, "psnr": False, "ssim": False}
+
+
+@dataclass
+class Comparison:
+    flip: float
+    psnr: float
+    max_abs: int
+    over_tolerance_pct: float
+    ssim: float
+    worst_pixel: tuple[int, int]  # (row, col) of the largest difference
+    heatmap_png: bytes  # FLIP's error map in the magma colour map
+
+    def scores(self) -> dict:
+        d = asdict(self)
+        d.pop("heatmap_png")
+        d["worst_pixel"] = list(self.worst_pixel)
+        return d
+
+    def heatmap_data_url(self) -> str:
+        return "data:image/png;base64," + base64.b64encode(self.heatmap_png).decode()
+
+
+def _round(x: float, digits: int = 6) -> float:
+    return float(f"{x:.{digits}g}")  # stable text across runs and machines
+
+
+def compare(reference: np.ndarray, test: np.ndarray, tolerance: int = 2) -> Comparison:
+    """``reference``, ``test``: (H, W, 3) uint8 of the same shape."""
+    import flip_evaluator
+    from skimage.metrics import structural_similarity
+
+    if reference.shape != test.shape:
+        raise ValueError(f"images differ in size: {reference.shape[:2]} vs {test.shape[:2]}")
+    ref = reference.astype(np.float64) / 255.0
+    tst = test.astype(np.float64) / 255.0
+    diff = np.abs(reference.astype(np.int16) - test.astype(np.int16)).max(axis=-1)
+    mse = float(np.mean((ref - tst) ** 2))
+    psnr = PSNR_IDENTICAL_DB if mse == 0 else min(PSNR_IDENTICAL_DB, 10 * math.log10(1.0 / mse))
+    error_map, flip_mean, _ = flip_evaluator.evaluate(
+        np.ascontiguousarray(ref, dtype=np.float32), np.ascontiguousarray(tst, dtype=np.float32), "LDR"
+    )
+    ssim = structural_similarity(ref, tst, channel_axis=2, data_range=1.0)
+    worst = np.unravel_index(int(np.argmax(diff)), diff.shape)
+    heat = np.clip(np.asarray(error_map) * 255.0 + 0.5, 0, 255).astype(np.uint8)
+    buf = io.BytesIO()
+    Image.fromarray(heat[..., :3]).save(buf, format="PNG", compress_level=6)
+    return Comparison(
+        flip=_round(float(flip_mean)),
+        psnr=_round(psnr),
+        max_abs=int(diff.max()),
+        over_tolerance_pct=_round(100.0 * float(np.mean(diff > tolerance))),
+        ssim=_round(float(ssim)),
+        worst_pixel=(int(worst[0]), int(worst[1])),
+        heatmap_png=buf.getvalue(),
+    )
+
+
+def passes(metric: str, value: float, threshold: float) -> bool:
+    return value <= threshold if LOWER_IS_BETTER[metric] else value >= threshold
+
+
+def reason(metric: str, c: Comparison, threshold: float, tolerance: int) -> str:
+    """One sentence a student can act on."""
+    cmp = "above" if LOWER_IS_BETTER[metric] else "below"
+    value = getattr(c, metric)
+    row, col = c.worst_pixel
+    return (
+        f"{metric} {value:g} is {cmp} the threshold {threshold:g}; the largest difference, "
+        f"{c.max_abs}/255, is at row {row}, column {col}, and {c.over_tolerance_pct:.3g} % of the "
+        f"pixels differ by more than {tolerance}/255"
+    )

@@ -1,0 +1,155 @@
+"""POST /v1/grade, /v1/compare and grading jobs: the mistake corpus is caught, correct
+work passes, grades are deterministic, jobs survive a restart."""
+
+from __future__ import annotations
+
+import base64
+import json
+import time
+
+import numpy as np
+import pytest
+from fastapi.testclient import TestClient
+
+from server.app import create_app
+from server.config import Settings
+from server.encode import decode_png
+from server.jobs import JobStore
+from tests.grading_corpus import CASES, STANDARD_SCENES, source
+
+
+@pytest.fixture(scope="module")
+def paths(tmp_path_factory):
+    d = tmp_path_factory.mktemp("grading")
+    return {"asset_dir": str(d / "assets"), "jobs_db": str(d / "jobs.sqlite3")}
+
+
+@pytest.fixture(scope="module")
+def api(paths):
+    with TestClient(create_app(Settings(workers=2, **paths))) as c:
+        yield c
+
+
+def grade(api, **body):
+    r = api.post("/v1/grade", json=body)
+    assert r.status_code == 200, r.text
+    return r.json()
+
+
+@pytest.mark.parametrize("name", list(CASES))
+@pytest.mark.parametrize("metric", ["flip", "psnr", "max_abs", "ssim"])
+def test_corpus_is_caught_and_correct_work_passes(api, name, metric):
+    submission, reference, should_pass = CASES[name]
+    result = grade(api, submission=submission, reference=reference, scenes=STANDARD_SCENES, metric=metric)
+    assert result["passed"] is should_pass, [(s["index"], s[metric], s["reason"]) for s in result["scenes"]]
+    if not should_pass:
+        failed = [s for s in result["scenes"] if not s["passed"]]
+        assert failed and all(s["reason"] and metric in s["reason"] for s in failed)
+
+
+def test_reference_against_itself_is_perfect_and_reruns_are_identical(api):
+    body = {"submission": {"lighting": "blinn_phong"}, "reference": {"lighting": "blinn_phong"}, "scenes": STANDARD_SCENES}
+    first = api.post("/v1/grade", json=body)
+    result = first.json()
+    assert result["score"] == 1.0 and result["passed"]
+    for s in result["scenes"]:
+        assert s["flip"] == 0 and s["psnr"] == 100 and s["max_abs"] == 0 and s["ssim"] == 1 and s["reason"] is None
+    assert api.post("/v1/grade", json=body).content == first.content
+
+
+def test_result_shape_and_heatmap(api):
+    result = grade(api, submission={"shader": {"fragment": source("spec_not_gated.frag")}}, reference={"lighting": "blinn_phong"},
+                   scenes=STANDARD_SCENES[-1:], metric="flip", threshold=0.01)
+    s = result["scenes"][0]
+    assert set(s) >= {"index", "passed", "flip", "psnr", "max_abs", "over_tolerance_pct", "ssim", "heatmap", "reason"}
+    assert s["heatmap"].startswith("data:image/png;base64,")
+    heat = decode_png(base64.b64decode(s["heatmap"].split(",", 1)[1]))
+    assert heat.shape == (128, 128, 3) and heat.std() > 0
+    assert result["score"] == 0.0 and "above the threshold 0.01" in s["reason"]
+
+
+def test_reference_image_upload(api):
+    render = api.post("/v1/render", json=STANDARD_SCENES[0])
+    image_id = api.post("/v1/assets", files={"file": ("ref.png", render.content)}).json()["id"]
+    result = grade(api, submission={"shader": {"fragment": source("correct.frag")}}, reference={"image": image_id},
+                   scenes=STANDARD_SCENES[:1])
+    assert result["passed"] and result["scenes"][0]["max_abs"] <= 1
+    wrong_size = grade(api, submission={}, reference={"image": image_id}, scenes=[{"width": 64, "height": 64}])
+    assert not wrong_size["passed"] and wrong_size["scenes"][0]["error"]["type"] == "size_mismatch"
+
+
+def test_a_shader_that_does_not_compile_fails_its_scenes_with_the_reason(api):
+    result = grade(api, submission={"shader": {"fragment": "#version 410 core\nvoid main() { oops; }"}},
+                   reference={"lighting": "blinn_phong"}, scenes=STANDARD_SCENES[:2])
+    assert result["score"] == 0
+    for s in result["scenes"]:
+        assert s["error"]["type"] == "shader_compile_error" and "line 2" in s["reason"]
+
+
+@pytest.mark.parametrize(
+    "body, loc",
+    [
+        ({"submission": {}, "reference": {}, "scenes": [{}] * 33}, ["scenes"]),
+        ({"submission": {}, "reference": {}, "metric": "mse"}, ["metric"]),
+        ({"submission": {}, "reference": {}, "extra": 1}, ["extra"]),
+        ({"reference": {}}, ["submission"]),
+        ({"submission": {}, "reference": {"images": ["a"]}, "scenes": [{}, {}]}, ["reference", "images"]),
+        ({"submission": {}, "reference": {}, "tolerance": 300}, ["tolerance"]),
+        ({"submission": {}, "reference": {}, "threshold": "high"}, ["threshold"]),
+    ],
+)
+def test_bad_grade_requests_are_422(api, body, loc):
+    r = api.post("/v1/grade", json=body)
+    assert r.status_code == 422 and r.json()["loc"] == loc
+
+
+def test_a_bad_scene_fails_alone(api):
+    result = grade(api, submission={}, reference={"lighting": "phong"}, scenes=[{"width": 32, "height": 32}, {"width": -5}])
+    assert result["scenes"][1]["error"]["loc"] == ["scenes", 1, "width"] and not result["scenes"][1]["passed"]
+    assert "flip" in result["scenes"][0]
+
+
+def test_compare(api):
+    r = api.post("/v1/compare", json={"a": {"width": 64, "height": 64}, "b": {"width": 64, "height": 64, "lighting": "phong"}})
+    assert r.status_code == 200
+    scores = r.json()["scores"]
+    assert scores["flip"] > 0.005 and scores["psnr"] < 40 and scores["max_abs"] > 20
+    same = api.post("/v1/compare", json={"a": {"width": 32, "height": 32}, "b": {"width": 32, "height": 32}}).json()["scores"]
+    assert same["flip"] == 0 and same["psnr"] == 100
+    assert api.post("/v1/compare", json={"a": {"width": 32}, "b": {"width": 64}}).status_code == 422
+
+
+def _wait(api, url, timeout=60):
+    t0 = time.monotonic()
+    while time.monotonic() - t0 < timeout:
+        job = api.get(url).json()
+        if job["status"] in ("done", "failed"):
+            return job
+        time.sleep(0.05)
+    raise AssertionError("job did not finish")
+
+
+def test_async_grade_job(api):
+    body = {"submission": {"shader": {"fragment": source("correct.frag")}}, "reference": {"lighting": "blinn_phong"},
+            "scenes": STANDARD_SCENES, "async": True}
+    r = api.post("/v1/grade", json=body)
+    assert r.status_code == 202
+    job = _wait(api, r.json()["url"])
+    assert job["status"] == "done" and job["done"] == job["total"] == len(STANDARD_SCENES)
+    sync = grade(api, **{k: v for k, v in body.items() if k != "async"})
+    assert job["result"] == sync  # the same grade, computed by the runner
+    assert api.get("/v1/jobs/nope").status_code == 404
+
+
+def test_a_job_interrupted_by_a_restart_is_requeued_and_finishes(tmp_path):
+    paths = {"asset_dir": str(tmp_path / "a"), "jobs_db": str(tmp_path / "jobs.sqlite3")}
+    store = JobStore(paths["jobs_db"])
+    request = {"submission": {}, "reference": {"lighting": "phong"}, "scenes": [{"width": 32, "height": 32}], "metric": "flip",
+               "threshold": 0.01, "tolerance": 2, "async": True}
+    job_id = store.create("grade", request, 1)
+    assert store.claim_next()[0] == job_id  # a service took it, then stopped mid-job
+    store.close()
+    assert json.loads(json.dumps(JobStore(paths["jobs_db"]).get(job_id)))["status"] == "running"
+    with TestClient(create_app(Settings(workers=1, **paths))) as restarted:
+        job = _wait(restarted, f"/v1/jobs/{job_id}")
+    assert job["status"] == "done" and job["attempts"] == 2 and job["result"]["score"] == 0.0
