@@ -153,3 +153,29 @@ def test_a_job_interrupted_by_a_restart_is_requeued_and_finishes(tmp_path):
     with TestClient(create_app(Settings(workers=1, **paths))) as restarted:
         job = _wait(restarted, f"/v1/jobs/{job_id}")
     assert job["status"] == "done" and job["attempts"] == 2 and job["result"]["score"] == 0.0
+
+
+def test_the_documented_folder_script_writes_a_csv(tmp_path):
+    """docs/autograding.md's script, run for real against a live service."""
+    import csv
+    import subprocess
+    import sys
+    from pathlib import Path
+
+    from tests.live import LiveServer
+
+    folder = tmp_path / "submissions"
+    folder.mkdir()
+    (folder / "alice.frag").write_text(source("correct.frag"))
+    (folder / "bob.frag").write_text(source("spec_not_gated.frag"))
+    server = LiveServer(workers=2, asset_dir=str(tmp_path / "a"), jobs_db=str(tmp_path / "j.db"))
+    try:
+        script = Path(__file__).resolve().parents[2] / "docs" / "examples" / "grade_folder.py"
+        out = subprocess.run([sys.executable, str(script), str(folder), str(tmp_path / "grades.csv"), "--url", server.url],
+                             capture_output=True, text=True, timeout=300)
+        assert out.returncode == 0, out.stderr
+    finally:
+        server.stop()
+    rows = {r["student"]: r for r in csv.DictReader((tmp_path / "grades.csv").open())}
+    assert rows["alice"]["passed"] == "True" and rows["alice"]["score"] == "1.000"
+    assert rows["bob"]["passed"] == "False" and "scene 3" in rows["bob"]["reasons"]
