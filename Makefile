@@ -6,10 +6,13 @@ VENV   := .venv
 BIN    := $(VENV)/bin
 STAMP  := $(VENV)/.shadeplay-installed
 
-.PHONY: run test setup system-deps bench schema clean
+.PHONY: run test setup test-setup system-deps test-system-deps bench schema clean
 
 system-deps:
 	@sh scripts/install-system-deps.sh
+
+test-system-deps:
+	@sh scripts/install-system-deps.sh --test
 
 $(STAMP): pyproject.toml
 	@test -x $(BIN)/python || $(PYTHON) -m venv $(VENV)
@@ -19,10 +22,12 @@ $(STAMP): pyproject.toml
 
 setup: system-deps $(STAMP)
 
+test-setup: test-system-deps $(STAMP)
+
 run: setup
 	$(BIN)/python -m server $(ARGS)
 
-test: setup
+test: test-setup
 	$(BIN)/python -m pytest $(PYTEST_ARGS)
 
 schema: setup

@@ -14,6 +14,7 @@ COPY pyproject.toml README.md ./
 COPY server ./server
 COPY shaders ./shaders
 COPY static ./static
+COPY docs/examples ./docs/examples
 RUN python3 -m venv /opt/venv && /opt/venv/bin/pip install --no-cache-dir .
 
 ENV SHADEPLAY_HOST=0.0.0.0 \

@@ -28,6 +28,7 @@ from server.scene.schema import Scene
 from server.worker.pool import WorkerPool
 
 STATIC_DIR = Path(__file__).resolve().parents[1] / "static"
+EXAMPLES_DIR = Path(__file__).resolve().parents[1] / "docs" / "examples"
 access_log = logging.getLogger("shadeplay.access")
 
 
@@ -110,5 +111,7 @@ def create_app(settings: Settings | None = None) -> FastAPI:
         return app.openapi_schema
 
     app.openapi = openapi
+    # The interface's worked examples, for the playground's "load the lecture's shader".
+    app.mount("/examples", StaticFiles(directory=EXAMPLES_DIR), name="examples")
     app.mount("/", StaticFiles(directory=STATIC_DIR, html=True), name="static")
     return app

@@ -18,7 +18,7 @@ from server.errors import ShadeplayError
 from server.shading.compose import program_source
 
 # Mesa: "0:12(5): error: `foo' undeclared"; other drivers write "ERROR: 0:12: ...".
-_MESSAGE = re.compile(r"^\s*(?:ERROR:\s*)?(\d+):(\d+)(?:\((\d+)\))?:\s*(error|warning)?:?\s*(.*)$", re.IGNORECASE)
+_MESSAGE = re.compile(r"^\s*(?:ERROR:\s*)?(\d+):(\d+)(?:\((\d+)\))?:\s*(error|warning)?:?( *)(.*)$", re.IGNORECASE)
 _STAGE_HEADER = {"vertex_shader": "vertex", "fragment_shader": "fragment"}
 
 
@@ -37,8 +37,12 @@ def parse_gl_errors(text: str) -> list[dict]:
         if m:
             if (m.group(4) or "error").lower() != "error":
                 continue
+            if len(m.group(5)) > 1 and errors and errors[-1]["line"] == int(m.group(2)):
+                # Mesa's indented continuation ("candidates are: ...") belongs to the error before.
+                errors[-1]["message"] += "; " + m.group(6)
+                continue
             errors.append({"stage": stage or "unknown", "line": int(m.group(2)),
-                           "column": int(m.group(3)) if m.group(3) else None, "message": m.group(5)})
+                           "column": int(m.group(3)) if m.group(3) else None, "message": m.group(6)})
         elif "error" in line.lower():
             errors.append({"stage": stage or "link", "line": None, "column": None, "message": line})
     return errors
