@@ -96,3 +96,18 @@ def test_student_programs_are_cached_and_bounded(renderer):
         r.render(scene(width=16, height=16, shader={"fragment": src}))
         assert not r.render(scene(width=16, height=16, shader={"fragment": src})).compiled  # cached
     assert len(r.programs._custom) == 3
+
+
+def test_link_errors_are_reported_as_such(renderer):
+    """A stage that compiles but cannot be linked with the other: the error is the linker's."""
+    vertex = (
+        "#version 410 core\nlayout(location = 0) in vec3 a_position;\nuniform float u_material;\n"
+        "uniform mat4 u_lighting_to_clip;\nout vec3 v_position;\nout vec3 v_normal;\n"
+        "void main() { v_position = a_position * u_material; v_normal = a_position;"
+        " gl_Position = u_lighting_to_clip * vec4(a_position, 1.0); }\n"
+    )
+    with pytest.raises(ShadeplayError) as info:
+        renderer.render(scene(width=8, height=8, shader={"vertex": vertex}))
+    err = info.value.errors[0]
+    assert info.value.type == "shader_compile_error" and err["stage"] == "link" and err["line"] is None
+    assert "u_material" in err["message"]
