@@ -1,67 +1,177 @@
-// A client of the REST API: the scene JSON is what an autograding script would POST.
+// The playground: every knob of the scene, rendered live by the service.
+import { ApiError, getJson, postJson, parseServerTiming, uploadAsset } from "./api.js";
+import { DEFAULT_SCENE, SceneForm } from "./form.js";
+import { orbit, zoom } from "./camera.js";
+
 const $ = (id) => document.getElementById(id);
-const sceneBox = $("scene");
 const image = $("image");
 const errorBox = $("error");
+const sceneBox = $("scene");
 
-const DEFAULT_SCENE = {
-  mesh: { primitive: "sphere", subdivisions: 5 },
-  material: { ambient: [0, 0, 0], diffuse: [0.5, 0.2, 0.7], specular: [0.7, 0.7, 0.7], shininess: 200 },
-  lights: [{ type: "point", position: [100, 100, 100] }],
-  shading: "phong",
-  lighting: "blinn_phong",
-  width: 512,
-  height: 512,
-};
+// --- state: the scene is the one source of truth; the form and the JSON both edit it ---
 
-function currentScene() {
-  return JSON.parse(sceneBox.value);
-}
+let scene = loadFromHash() || structuredClone(DEFAULT_SCENE);
+const form = new SceneForm($("controls"), () => scene, (structural) => changed({ structural }));
 
-class ApiError extends Error {
-  constructor(body) {
-    const where = body.loc && body.loc.length ? ` (at ${body.loc.join(".")})` : "";
-    super(`${body.message}${where}`);
-    this.body = body;
+function loadFromHash() {
+  if (!location.hash || location.hash.length < 2) return null;
+  try {
+    return JSON.parse(decodeURIComponent(location.hash.slice(1)));
+  } catch {
+    return null;
   }
 }
 
-async function post(path, body) {
-  const response = await fetch(path, {
-    method: "POST",
-    headers: { "Content-Type": "application/json" },
-    body: JSON.stringify(body),
-  });
-  if (!response.ok) throw new ApiError(await response.json());
-  return response;
+// What is sent: optional blocks a control left empty are dropped, not sent half-filled.
+function cleaned(s) {
+  const out = structuredClone(s);
+  if (out.cel) {
+    if (out.cel.bands === "" || out.cel.bands == null) delete out.cel.bands;
+    if (out.cel.outline && !(out.cel.outline.width_px > 0)) delete out.cel.outline;
+  }
+  if (out.environment && out.environment.reflect && !(out.environment.reflect.strength > 0)) delete out.environment.reflect;
+  const shader = studentShader();
+  if (shader && $("use-shader").checked) out.shader = shader;
+  else delete out.shader;
+  return out;
 }
 
-async function showImage(response) {
-  const blob = await response.blob();
-  image.src = URL.createObjectURL(blob);
-  $("timing").textContent = response.headers.get("Server-Timing") || "";
+function changed({ structural = false, fromJson = false } = {}) {
+  if (structural) form.render();
+  else form.drawPlots();
+  if (!fromJson) sceneBox.value = JSON.stringify(scene, null, 2);
+  history.replaceState(null, "", `#${encodeURIComponent(JSON.stringify(scene))}`);
+  scheduleRender();
+}
+
+sceneBox.addEventListener("input", () => {
+  try {
+    scene = JSON.parse(sceneBox.value);
+  } catch (e) {
+    errorBox.textContent = `The scene JSON does not parse yet: ${e.message}`;
+    return;
+  }
+  errorBox.textContent = "";
+  changed({ structural: true, fromJson: true });
+});
+
+// --- live preview: debounced, and a newer request aborts the older one ---------------
+
+let timer = null;
+let inflight = null;
+let renderSeq = 0;
+window.__playground = { applied: 0, lastScene: null }; // for the browser tests
+
+function scheduleRender() {
+  clearTimeout(timer);
+  timer = setTimeout(render, 100);
 }
 
 async function render() {
-  errorBox.textContent = "";
+  if (inflight) inflight.abort();
+  const controller = new AbortController();
+  inflight = controller;
+  const seq = ++renderSeq;
+  const body = cleaned(scene);
   try {
-    await showImage(await post("/v1/render", currentScene()));
+    const t0 = performance.now();
+    const response = await postJson("/v1/render", body, controller.signal);
+    const blob = await response.blob();
+    if (seq !== renderSeq) return; // superseded while reading
+    image.src = URL.createObjectURL(blob);
+    image.dataset.scene = JSON.stringify(body);
+    const t = parseServerTiming(response.headers.get("Server-Timing"));
+    const server = ["validate", "queue", "compile", "draw", "readback", "encode"].reduce((a, k) => a + (t[k] || 0), 0);
+    $("timing").textContent = `draw ${(t.draw || 0).toFixed(1)} ms · encode ${(t.encode || 0).toFixed(1)} ms · server ${server.toFixed(1)} ms · round trip ${(performance.now() - t0).toFixed(0)} ms · ${response.headers.get("X-Shadeplay-Program") || ""}`;
+    errorBox.textContent = "";
+    form.clearErrors();
+    showCompileErrors([]);
+    window.__playground.applied += 1;
+    window.__playground.lastScene = image.dataset.scene;
   } catch (e) {
-    errorBox.textContent = e.message; // the last good image stays
+    if (e.name === "AbortError") return;
+    if (seq !== renderSeq) return;
+    if (e instanceof ApiError && e.body.type === "shader_compile_error") {
+      showCompileErrors(e.body.errors);
+    } else if (e instanceof ApiError) {
+      // Beside the control at fault when there is one; the last good image stays.
+      if (!form.showError(e.body.loc, e.body.message)) errorBox.textContent = e.message;
+      else errorBox.textContent = `Not rendered: ${e.message}`;
+    } else {
+      errorBox.textContent = String(e);
+    }
+  } finally {
+    if (inflight === controller) inflight = null;
   }
 }
 
-async function showShader() {
-  errorBox.textContent = "";
+// --- camera: drag to orbit, wheel to zoom (written back to camera.eye) ---------------
+
+let drag = null;
+image.addEventListener("pointerdown", (e) => { drag = { x: e.clientX, y: e.clientY }; image.setPointerCapture(e.pointerId); });
+image.addEventListener("pointermove", (e) => {
+  if (!drag) return;
+  const dx = e.clientX - drag.x, dy = e.clientY - drag.y;
+  drag = { x: e.clientX, y: e.clientY };
+  scene.camera = orbit(scene.camera || structuredClone(DEFAULT_SCENE.camera), dx, dy);
+  changed({ structural: true });
+});
+image.addEventListener("pointerup", () => { drag = null; });
+image.addEventListener("wheel", (e) => {
+  e.preventDefault();
+  scene.camera = zoom(scene.camera || structuredClone(DEFAULT_SCENE.camera), e.deltaY);
+  changed({ structural: true });
+}, { passive: false });
+
+// --- compare two variants (the compare endpoint: FLIP, PSNR, heatmap) ----------------
+
+async function compareVariants() {
+  const field = $("compare-field").value;
+  const a = cleaned(scene), b = cleaned(scene);
+  a[field] = $("compare-a").value;
+  b[field] = $("compare-b").value;
   try {
-    const data = await (await post("/v1/shader", currentScene())).json();
+    const [ra, rb] = await Promise.all([postJson("/v1/render", a), postJson("/v1/render", b)]);
+    $("compare-image-a").src = URL.createObjectURL(await ra.blob());
+    $("compare-image-b").src = URL.createObjectURL(await rb.blob());
+    const data = await (await postJson("/v1/compare", { a, b })).json();
+    showMetrics(data, "cmp");
+    $("compare-heatmap").src = data.heatmap;
+    $("compare-results").hidden = false;
+  } catch (e) {
+    errorBox.textContent = e.message;
+  }
+}
+
+function fillCompareChoices() {
+  const field = $("compare-field").value;
+  const choices = field === "shading" ? ["flat", "gouraud", "phong"] : ["lambert", "phong", "blinn_phong", "cel", "normalized_phong", "normalized_blinn_phong", "ggx"];
+  for (const [id, pick] of [["compare-a", field === "shading" ? "gouraud" : "phong"], ["compare-b", field === "shading" ? "phong" : "blinn_phong"]]) {
+    $(id).replaceChildren(...choices.map((c) => { const o = document.createElement("option"); o.value = c; o.textContent = c; o.selected = c === pick; return o; }));
+  }
+}
+
+function showMetrics(data, prefix) {
+  const s = data.scores;
+  $(`${prefix}-flip`).textContent = s.flip.toPrecision(3);
+  $(`${prefix}-psnr`).textContent = s.psnr.toFixed(2);
+  $(`${prefix}-max`).textContent = String(s.max_abs);
+  $(`${prefix}-ssim`).textContent = s.ssim.toFixed(4);
+  $(`${prefix}-over`).textContent = s.over_tolerance_pct.toFixed(2);
+}
+
+// --- show the work: the composed GLSL -------------------------------------------------
+
+async function showShader() {
+  try {
+    const data = await (await postJson("/v1/shader", cleaned(scene))).json();
     $("glsl").textContent = `// key: ${JSON.stringify(data.key)}\n// --- vertex ---\n${data.vertex}\n// --- fragment ---\n${data.fragment}`;
   } catch (e) {
     errorBox.textContent = e.message;
   }
 }
 
-// --- the student's shader -----------------------------------------------------
+// --- the student's shader -------------------------------------------------------------
 
 const stages = ["fragment", "vertex"];
 
@@ -80,17 +190,8 @@ function drawGutter(stage, errorLines = new Set()) {
 
 function studentShader() {
   const shader = {};
-  for (const stage of stages) {
-    if ($(stage).value.trim()) shader[stage] = $(stage).value;
-  }
+  for (const stage of stages) if ($(stage).value.trim()) shader[stage] = $(stage).value;
   return Object.keys(shader).length ? shader : null;
-}
-
-function sceneWithShader() {
-  const scene = currentScene();
-  const shader = studentShader();
-  if (shader) scene.shader = shader;
-  return scene;
 }
 
 function showCompileErrors(errors) {
@@ -107,53 +208,86 @@ function showCompileErrors(errors) {
 }
 
 async function runShader() {
-  errorBox.textContent = "";
-  showCompileErrors([]);
-  try {
-    await showImage(await post("/v1/render", sceneWithShader()));
-  } catch (e) {
-    if (e.body && e.body.type === "shader_compile_error") showCompileErrors(e.body.errors);
-    else errorBox.textContent = e.message;
-  }
+  $("use-shader").checked = true;
+  changed();
 }
 
 async function compareWithBuiltin() {
-  errorBox.textContent = "";
-  const builtin = currentScene();
+  const builtin = cleaned(scene);
   delete builtin.shader;
   builtin.lighting = $("variant").value;
+  const mine = cleaned(scene);
+  if (studentShader()) mine.shader = studentShader();
   try {
-    const data = await (await post("/v1/compare", { a: builtin, b: sceneWithShader() })).json();
-    const s = data.scores;
-    $("m-flip").textContent = s.flip.toPrecision(3);
-    $("m-psnr").textContent = s.psnr.toFixed(2);
-    $("m-max").textContent = String(s.max_abs);
-    $("m-ssim").textContent = s.ssim.toFixed(4);
-    $("m-over").textContent = s.over_tolerance_pct.toFixed(2);
+    const data = await (await postJson("/v1/compare", { a: builtin, b: mine })).json();
+    showMetrics(data, "m");
     $("metrics").hidden = false;
     $("heatmap").src = data.heatmap;
     $("heatmap").hidden = false;
   } catch (e) {
-    if (e.body && e.body.type === "shader_compile_error") showCompileErrors(e.body.errors);
+    if (e instanceof ApiError && e.body.type === "shader_compile_error") showCompileErrors(e.body.errors);
     else errorBox.textContent = e.message;
   }
 }
 
 async function loadExample() {
-  const response = await fetch("/examples/blinn_phong.frag");
-  $("fragment").value = await response.text();
+  $("fragment").value = await (await fetch("/examples/blinn_phong.frag")).text();
   drawGutter("fragment");
 }
 
-sceneBox.value = JSON.stringify(DEFAULT_SCENE, null, 2);
+// --- assets ---------------------------------------------------------------------------
+
+async function refreshAssets() {
+  const listing = await getJson("/v1/assets");
+  const all = [...listing.builtin];
+  for (const id of listing.uploaded) {
+    try { all.push(await getJson(`/v1/assets/${id}`)); } catch { /* gone */ }
+  }
+  form.assets = {
+    images: all.filter((a) => a.kind === "image"),
+    cubemaps: all.filter((a) => a.kind === "cubemap"),
+    meshes: all.filter((a) => a.kind === "mesh" && !a.builtin),
+  };
+}
+
+form.onUpload = async (file, kind) => {
+  try {
+    const meta = await uploadAsset(file, kind);
+    await refreshAssets();
+    if (kind === "mesh") scene.mesh = { asset: meta.id };
+    else scene.material = { ...(scene.material || {}), diffuse_map: meta.id };
+    changed({ structural: true });
+  } catch (e) {
+    errorBox.textContent = e.message;
+  }
+};
+
+// --- wiring ---------------------------------------------------------------------------
+
 $("render").addEventListener("click", render);
 $("shader").addEventListener("click", showShader);
 $("run-shader").addEventListener("click", runShader);
+$("use-shader").addEventListener("change", () => changed());
 $("compare").addEventListener("click", compareWithBuiltin);
 $("example").addEventListener("click", loadExample);
+$("compare-field").addEventListener("change", fillCompareChoices);
+$("compare-variants").addEventListener("click", compareVariants);
+$("copy-json").addEventListener("click", () => navigator.clipboard && navigator.clipboard.writeText(sceneBox.value));
 for (const stage of stages) {
   $(stage).addEventListener("input", () => drawGutter(stage));
   $(stage).addEventListener("scroll", () => { $(`${stage}-gutter`).scrollTop = $(stage).scrollTop; });
   drawGutter(stage);
 }
-render();
+fillCompareChoices();
+
+(async () => {
+  try {
+    form.materials = (await getJson("/v1/materials")).materials;
+    await refreshAssets();
+  } catch (e) {
+    errorBox.textContent = e.message;
+  }
+  form.render();
+  sceneBox.value = JSON.stringify(scene, null, 2);
+  render();
+})();

@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import json
 import shutil
 
 import pytest
@@ -21,24 +22,155 @@ def server(tmp_path_factory):
 
 
 @pytest.fixture(scope="module")
-def page(server):
+def browser():
     from playwright.sync_api import sync_playwright
 
     with sync_playwright() as p:
-        browser = p.chromium.launch(executable_path=CHROMIUM, args=FLAGS)
-        page = browser.new_page(viewport={"width": 1280, "height": 800})
-        page.goto(server.url + "/")
-        yield page
-        browser.close()
+        b = p.chromium.launch(executable_path=CHROMIUM, args=FLAGS)
+        yield b
+        b.close()
 
 
-def _image_loaded(page):
+@pytest.fixture
+def page(server, browser):
+    page = browser.new_page(viewport={"width": 1280, "height": 800})
+    errors = []
+    page.on("pageerror", lambda e: errors.append(str(e)))
+    page.goto(server.url + "/")
+    page.wait_for_function("() => window.__playground && window.__playground.applied > 0")
+    yield page
+    assert not errors, errors
+    page.close()
+
+
+def applied_scene(page) -> dict:
+    return json.loads(page.evaluate("() => window.__playground.lastScene"))
+
+
+def wait_applied(page, predicate_js: str):
+    page.wait_for_function(f"() => {{ const s = JSON.parse(window.__playground.lastScene || 'null'); return s && ({predicate_js}); }}")
+
+
+def field(page, loc: str):
+    return page.locator(f'#controls .field[data-loc="{loc}"]')
+
+
+def test_first_render_shows_image_and_timing(page):
     page.wait_for_function("() => { const i = document.getElementById('image'); return i.complete && i.naturalWidth === 512; }")
+    assert "draw" in page.inner_text("#timing") and "ms" in page.inner_text("#timing")
 
 
-def test_first_render_shows_an_image(page):
-    _image_loaded(page)
-    assert "draw;dur=" in page.inner_text("#timing")
+def test_a_control_updates_json_url_and_image(page):
+    box = field(page, "material.shininess").locator("input[type=number]")
+    box.fill("37")
+    wait_applied(page, "s.material.shininess === 37")
+    assert json.loads(page.input_value("#scene"))["material"]["shininess"] == 37
+    assert "shininess%22%3A37" in page.url
+
+
+def test_superseded_renders_never_win(page):
+    box = field(page, "material.shininess").locator("input[type=number]")
+    for value in ("5", "15", "25", "35", "45", "55"):
+        box.fill(value)
+        page.wait_for_timeout(30)
+    wait_applied(page, "s.material.shininess === 55")
+    page.wait_for_timeout(600)  # nothing older may land after the newest
+    assert applied_scene(page)["material"]["shininess"] == 55
+
+
+def test_each_light_type_shows_only_its_fields(page):
+    page.select_option("#add-light-type", "directional")
+    page.click("#add-light")
+    page.select_option("#add-light-type", "spot")
+    page.click("#add-light")
+    wait_applied(page, "s.lights.length === 3")
+    directional = page.locator("fieldset:has(> legend:text('Light 2: directional'))")
+    spot = page.locator("fieldset:has(> legend:text('Light 3: spot'))")
+    assert directional.locator("text=c1 (constant)").count() == 0 and directional.locator("text=Cutoff").count() == 0
+    assert spot.locator("text=Cutoff").count() == 1 and spot.locator("text=c1 (constant)").count() == 1
+    assert spot.locator("canvas.spot-plot").count() == 1 and directional.locator("canvas").count() == 0
+    page.click("text=Remove light 2")
+    wait_applied(page, "s.lights.length === 2 && s.lights[1].type === 'spot'")
+
+
+def test_attenuation_plot_follows_the_constants(page):
+    canvas = "#controls canvas.attenuation-plot"
+    before = page.eval_on_selector(canvas, "c => c.toDataURL()")
+    field(page, "lights.0.attenuation.quadratic").locator("input").fill("0.5")
+    wait_applied(page, "s.lights[0].attenuation?.quadratic === 0.5")
+    after = page.eval_on_selector(canvas, "c => c.toDataURL()")
+    assert before != after
+
+
+def test_error_shows_beside_the_control_and_the_image_stays(page):
+    page.select_option("#add-light-type", "spot")
+    page.click("#add-light")
+    wait_applied(page, "s.lights.length === 2")
+    src = page.get_attribute("#image", "src")
+    field(page, "lights.1.cutoff_deg").locator("input[type=number]").fill("120")
+    page.wait_for_function("() => document.querySelector('.field[data-loc=\"lights.1.cutoff_deg\"] .field-error').textContent.length > 0")
+    assert "90" in field(page, "lights.1.cutoff_deg").locator(".field-error").inner_text()
+    assert page.get_attribute("#image", "src") == src
+
+
+def test_the_url_restores_the_scene_exactly(page, browser, server):
+    field(page, "material.shininess").locator("input[type=number]").fill("77")
+    page.select_option('#controls .field[data-loc="shading"] select', "gouraud")
+    wait_applied(page, "s.shading === 'gouraud' && s.material.shininess === 77")
+    url = page.url
+    other = browser.new_page()
+    other.goto(url)
+    other.wait_for_function("() => window.__playground && window.__playground.applied > 0")
+    assert json.loads(other.input_value("#scene")) == json.loads(page.input_value("#scene"))
+    other.close()
+
+
+def test_dragging_orbits_the_camera_and_the_wheel_zooms(page):
+    box = page.locator("#image").bounding_box()
+    page.mouse.move(box["x"] + 200, box["y"] + 200)
+    page.mouse.down()
+    page.mouse.move(box["x"] + 260, box["y"] + 180, steps=4)
+    page.mouse.up()
+    wait_applied(page, "s.camera && s.camera.eye[0] !== 0")
+    eye = applied_scene(page)["camera"]["eye"]
+    assert abs(sum(x * x for x in eye) ** 0.5 - 3) < 1e-3  # same distance, another direction
+    page.mouse.move(box["x"] + 200, box["y"] + 200)
+    page.mouse.wheel(0, 120)
+    wait_applied(page, "Math.hypot(...s.camera.eye) > 3.2")
+
+
+def test_editing_the_json_updates_the_controls(page):
+    scene = json.loads(page.input_value("#scene"))
+    scene["material"]["shininess"] = 12
+    page.fill("#scene", json.dumps(scene))
+    wait_applied(page, "s.material.shininess === 12")
+    assert field(page, "material.shininess").locator("input[type=number]").input_value() == "12"
+
+
+def test_compare_gouraud_and_phong(page):
+    page.select_option("#compare-field", "shading")
+    page.select_option("#compare-a", "gouraud")
+    page.select_option("#compare-b", "phong")
+    page.click("#compare-variants")
+    page.wait_for_selector("#compare-results:not([hidden])")
+    page.wait_for_function("() => document.getElementById('cmp-psnr').textContent !== ''")
+    assert float(page.inner_text("#cmp-psnr")) < 60 and int(page.inner_text("#cmp-max")) > 0
+    assert page.get_attribute("#compare-heatmap", "src").startswith("data:image/png")
+
+
+def test_every_control_has_a_label(page):
+    unlabelled = page.evaluate("""() => [...document.querySelectorAll('#controls input, #controls select')]
+        .filter(e => !(e.id && document.querySelector(`label[for="${e.id}"]`)) && !e.getAttribute('aria-label'))
+        .map(e => e.outerHTML)""")
+    assert unlabelled == []
+
+
+def test_narrow_window_has_no_sideways_scroll(server, browser):
+    page = browser.new_page(viewport={"width": 480, "height": 800})
+    page.goto(server.url + "/")
+    page.wait_for_function("() => window.__playground && window.__playground.applied > 0")
+    assert page.evaluate("() => document.documentElement.scrollWidth") <= 480
+    page.close()
 
 
 def test_compile_errors_point_at_the_students_lines(page):
@@ -53,26 +185,14 @@ def test_compile_errors_point_at_the_students_lines(page):
 def test_lecture_example_renders_and_matches_the_builtin(page):
     page.click("#example")
     page.wait_for_function("() => document.getElementById('fragment').value.includes('Blinn-Phong')")
-    before = page.get_attribute("#image", "src")
     page.click("#run-shader")
-    page.wait_for_function(f"() => document.getElementById('image').src !== {before!r}")
+    wait_applied(page, "s.shader && s.shader.fragment.includes('Blinn-Phong')")
     assert page.inner_text("#compile-errors") == ""
     page.select_option("#variant", "blinn_phong")
     page.click("#compare")
     page.wait_for_selector("#metrics:not([hidden])")
     assert float(page.inner_text("#m-flip")) == 0.0 and page.inner_text("#m-max") == "0"
-    # Against another model the metrics show the difference.
     page.select_option("#variant", "phong")
     page.click("#compare")
     page.wait_for_function("() => document.getElementById('m-max').textContent !== '0'")
     assert int(page.inner_text("#m-max")) > 10
-    assert page.get_attribute("#heatmap", "src").startswith("data:image/png;base64,")
-
-
-def test_api_errors_show_and_keep_the_last_image(page):
-    src = page.get_attribute("#image", "src")
-    page.fill("#scene", '{"lights": [{"type": "spot", "cutoff_deg": 120}]}')
-    page.click("#render")
-    page.wait_for_function("() => document.getElementById('error').textContent.length > 0")
-    assert "lights.0.cutoff_deg" in page.inner_text("#error")
-    assert page.get_attribute("#image", "src") == src
