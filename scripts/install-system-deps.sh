@@ -1,10 +1,11 @@
 #!/bin/sh
 # The Debian packages shadeplay needs at run time, installed only when missing.
 # Used by `make run`, `make test` (and so CI) and by docker/Dockerfile, so all three
-# take the same steps.  With --test it adds Debian's chromium (and libatomic1), which the browser tests
-# drive (a test tool's own browser download cannot work here).  libgl1 is there because glcontext loads libGL.so.1 beside EGL for
-# the GL entry points; libegl-mesa0 is named because libegl1 only recommends it, and
-# without a vendor library EGL finds no implementation.
+# take the same steps.  With --test it adds Debian's chromium (and libatomic1), which
+# the browser tests drive (a test tool's own browser download cannot work here).
+# libgl1 is there because glcontext loads libGL.so.1 beside EGL for the GL entry points;
+# libegl-mesa0 is named because libegl1 only recommends it, and without a vendor library
+# EGL finds no implementation.
 set -eu
 
 PACKAGES="libegl1 libegl-mesa0 libgl1 libgl1-mesa-dri"
