@@ -329,6 +329,7 @@ export class SceneForm {
       parts.push(this.number(["cel", "exponent"], "Cel exponent", { min: 0, fallback: 5 }));
       parts.push(this.checkbox(["cel", "gradient"], "Gradient enhancement (tc·0.8 + 0.2)", true));
       parts.push(this.number(["cel", "outline", "width_px"], "Outline width (px, 0: none)", { min: 0, max: 64, fallback: 0 }));
+      parts.push(this.color(["cel", "outline", "color"], "Outline colour", [0, 0, 0]));
     }
     return this.section("Variant and image", ...parts);
   }
