@@ -8,31 +8,26 @@ from starlette.datastructures import UploadFile
 
 from server.api.body import read_body
 from server.api.deps import AssetsDep, SettingsDep
+from server.api.openapi import body
 from server.assets import builtin
 from server.assets.ingest import CUBE_FACES, IMAGE_FORMATS, MESH_FORMATS, extension, read_cubemap_faces, read_image, read_mesh, split_cross
 from server.errors import ShadeplayError
 
 router = APIRouter(tags=["assets"])
 
-UPLOAD_BODY = {
-    "requestBody": {
-        "required": True,
-        "content": {
-            "multipart/form-data": {
-                "schema": {
-                    "type": "object",
-                    "properties": {
-                        "kind": {"type": "string", "enum": ["mesh", "image", "cubemap"],
-                                 "description": "optional: inferred from the file name, or cubemap when six faces come"},
-                        "file": {"type": "string", "format": "binary",
-                                 "description": "a mesh (OBJ, PLY, STL, GLB), an image (PNG, JPEG) or a horizontal-cross cubemap"},
-                        **{f: {"type": "string", "format": "binary", "description": f"cube face {f}"} for f in CUBE_FACES},
-                    },
-                }
-            }
+UPLOAD_BODY = body(
+    {
+        "type": "object",
+        "properties": {
+            "kind": {"type": "string", "enum": ["mesh", "image", "cubemap"],
+                     "description": "optional: inferred from the file name, or cubemap when six faces come"},
+            "file": {"type": "string", "format": "binary",
+                     "description": "a mesh (OBJ, PLY, STL, GLB), an image (PNG, JPEG) or a horizontal-cross cubemap"},
+            **{f: {"type": "string", "format": "binary", "description": f"cube face {f}"} for f in CUBE_FACES},
         },
-    }
-}
+    },
+    "multipart/form-data",
+)
 
 
 async def _form(request: Request, limit: int):

@@ -15,26 +15,13 @@ from fastapi import APIRouter, Request, Response
 
 from server.api.body import read_json
 from server.api.deps import AssetsDep, RenderDep, SettingsDep
+from server.api.openapi import SCENE_REF, body, object_of
 from server.errors import RenderFailed, ShadeplayError
 from server.scene.parse import parse_scene
 
 router = APIRouter(tags=["render"])
 
-BATCH_BODY = {
-    "requestBody": {
-        "required": True,
-        "content": {
-            "application/json": {
-                "schema": {
-                    "type": "object",
-                    "required": ["scenes"],
-                    "additionalProperties": False,
-                    "properties": {"scenes": {"type": "array", "items": {"$ref": "#/components/schemas/Scene"}}},
-                }
-            }
-        },
-    }
-}
+BATCH_BODY = body(object_of({"scenes": {"type": "array", "items": SCENE_REF}}, ["scenes"]))
 
 
 @router.post(

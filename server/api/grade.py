@@ -10,6 +10,7 @@ from fastapi.responses import JSONResponse
 
 from server.api.body import read_json
 from server.api.deps import AssetsDep, RenderDep, SettingsDep
+from server.api.openapi import SCENE_REF, body, object_of
 from server.encode import decode_png
 from server.errors import ShadeplayError
 from server.quality.grading import check_request, grade
@@ -19,46 +20,23 @@ from server.scene.parse import parse_scene
 router = APIRouter(tags=["grading"])
 log = logging.getLogger("shadeplay.grade")
 
-GRADE_BODY = {
-    "requestBody": {
-        "required": True,
-        "content": {
-            "application/json": {
-                "schema": {
-                    "type": "object",
-                    "required": ["submission", "reference"],
-                    "properties": {
-                        "submission": {"type": "object", "description": "scene fields laid over each scene, e.g. {\"shader\": {...}}"},
-                        "reference": {"type": "object", "description": "scene fields (a built-in variant or shader), or {\"image\": id} / {\"images\": [ids]}"},
-                        "scenes": {"type": "array", "maxItems": 32, "items": {"$ref": "#/components/schemas/Scene"}},
-                        "metric": {"type": "string", "enum": ["flip", "psnr", "max_abs", "ssim"], "default": "flip"},
-                        "threshold": {"type": "number"},
-                        "tolerance": {"type": "integer", "minimum": 0, "maximum": 255, "default": 2},
-                        "async": {"type": "boolean", "default": False},
-                    },
-                }
-            }
+GRADE_BODY = body(
+    object_of(
+        {
+            "submission": {"type": "object", "description": "scene fields laid over each scene, e.g. {\"shader\": {...}}"},
+            "reference": {"type": "object", "description": "scene fields (a built-in variant or shader), or {\"image\": id} / {\"images\": [ids]}"},
+            "scenes": {"type": "array", "maxItems": 32, "items": SCENE_REF},
+            "metric": {"type": "string", "enum": ["flip", "psnr", "max_abs", "ssim"], "default": "flip"},
+            "threshold": {"type": "number"},
+            "tolerance": {"type": "integer", "minimum": 0, "maximum": 255, "default": 2},
+            "async": {"type": "boolean", "default": False},
         },
-    }
-}
-COMPARE_BODY = {
-    "requestBody": {
-        "required": True,
-        "content": {
-            "application/json": {
-                "schema": {
-                    "type": "object",
-                    "required": ["a", "b"],
-                    "properties": {
-                        "a": {"$ref": "#/components/schemas/Scene"},
-                        "b": {"$ref": "#/components/schemas/Scene"},
-                        "tolerance": {"type": "integer", "minimum": 0, "maximum": 255, "default": 2},
-                    },
-                }
-            }
-        },
-    }
-}
+        ["submission", "reference"],
+    )
+)
+COMPARE_BODY = body(
+    object_of({"a": SCENE_REF, "b": SCENE_REF, "tolerance": {"type": "integer", "minimum": 0, "maximum": 255, "default": 2}}, ["a", "b"])
+)
 
 
 def renderer_fn(service):

@@ -8,18 +8,14 @@ from fastapi import APIRouter, Request, Response
 
 from server.api.body import read_json
 from server.api.deps import AssetsDep, RenderDep, SettingsDep
+from server.api.openapi import SCENE_REF, body
 from server.config import Settings
 from server.errors import ShadeplayError
 from server.scene.parse import parse_scene
 
 router = APIRouter(tags=["render"])
 
-SCENE_BODY = {
-    "requestBody": {
-        "required": True,
-        "content": {"application/json": {"schema": {"$ref": "#/components/schemas/Scene"}}},
-    }
-}
+SCENE_BODY = body(SCENE_REF)
 
 TIMING_PHASES = ("validate", "queue", "compile", "draw", "readback", "encode")
 
