@@ -32,6 +32,33 @@ EXAMPLES_DIR = Path(__file__).resolve().parents[1] / "docs" / "examples"
 access_log = logging.getLogger("shadeplay.access")
 
 
+ERROR_SCHEMA = {
+    "type": "object",
+    "required": ["type", "message"],
+    "properties": {
+        "type": {"type": "string", "description": "stable, machine-readable"},
+        "message": {"type": "string", "description": "for a person"},
+        "loc": {"type": "array", "items": {"anyOf": [{"type": "string"}, {"type": "integer"}]}},
+        "errors": {"type": "array", "items": {"type": "object"}},
+        "request_id": {"type": ["string", "null"]},
+    },
+}
+
+
+def document_errors(spec: dict) -> None:
+    """Every operation answers errors in the one JSON shape (server/api/errors.py), not
+    FastAPI's default 422 body: say so, so that clients and schemathesis can check it."""
+    spec["components"]["schemas"]["Error"] = ERROR_SCHEMA
+    error = {"description": "an error (the one JSON shape)", "content": {"application/json": {"schema": {"$ref": "#/components/schemas/Error"}}}}
+    for path in spec.get("paths", {}).values():
+        for op in path.values():
+            responses = op.setdefault("responses", {})
+            responses["422"] = dict(error, description="the request breaks the contract or a limit")
+            responses["default"] = error
+    for name in ("HTTPValidationError", "ValidationError"):
+        spec["components"]["schemas"].pop(name, None)
+
+
 def create_app(settings: Settings | None = None) -> FastAPI:
     settings = settings or get_settings()
     configure_logging(settings.log_format, settings.log_level)
@@ -107,6 +134,7 @@ def create_app(settings: Settings | None = None) -> FastAPI:
             components = spec.setdefault("components", {}).setdefault("schemas", {})
             components.update(defs.pop("$defs", {}))
             components["Scene"] = defs
+            document_errors(spec)
             app.openapi_schema = spec
         return app.openapi_schema
 

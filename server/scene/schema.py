@@ -37,7 +37,9 @@ Color = tuple[NonNegative, NonNegative, NonNegative]
 
 
 class Strict(BaseModel):
-    model_config = ConfigDict(extra="forbid", allow_inf_nan=False, frozen=True)
+    # validate_default: a check that compares two fields (eye vs target, near vs far)
+    # must also run when one of them is left at its default.
+    model_config = ConfigDict(extra="forbid", allow_inf_nan=False, frozen=True, validate_default=True)
 
 
 def _length(v: Vec3) -> float:
