@@ -33,11 +33,50 @@ def extension(filename: str | None) -> str:
 # --- meshes ---------------------------------------------------------------------
 
 
+def check_gltf_nodes(data: bytes, field: str) -> None:
+    """glTF requires the node hierarchy to be a set of disjoint strict trees: no node is
+    its own ancestor and none has two parents.  A file breaking that is refused before
+    any loader walks it."""
+    import json
+    import struct
+
+    if len(data) < 20 or data[:4] != b"glTF":
+        raise _bad(f"{field}: not a binary glTF (GLB) file", [field])
+    length, kind = struct.unpack_from("<I4s", data, 12)
+    if kind != b"JSON" or 20 + length > len(data):
+        raise _bad(f"{field}: the GLB has no readable JSON chunk", [field])
+    try:
+        doc = json.loads(data[20:20 + length])
+    except (ValueError, RecursionError):
+        raise _bad(f"{field}: the GLB's JSON chunk does not parse", [field]) from None
+    nodes = doc.get("nodes", []) if isinstance(doc, dict) else []
+    if not isinstance(nodes, list):
+        raise _bad(f"{field}: glTF 'nodes' is not a list", [field])
+    parent: dict[int, int] = {}
+    for i, node in enumerate(nodes):
+        children = node.get("children", []) if isinstance(node, dict) else []
+        for c in children if isinstance(children, list) else []:
+            if not isinstance(c, int) or not 0 <= c < len(nodes):
+                raise _bad(f"{field}: glTF node {i} has a child {c!r} that is not a node", [field])
+            if c in parent or c == i:
+                raise _bad(f"{field}: glTF node {c} has more than one parent or is its own child: the node graph must be a tree", [field])
+            parent[c] = i
+    for start in range(len(nodes)):
+        seen, n = set(), start
+        while n in parent:
+            if n in seen:
+                raise _bad(f"{field}: the glTF node graph has a cycle through node {n}", [field])
+            seen.add(n)
+            n = parent[n]
+
+
 def read_mesh(data: bytes, fmt: str, max_faces: int, field: str = "file") -> tuple[dict, dict]:
     import trimesh
 
     if fmt not in MESH_FORMATS:
         raise _bad(f"{field}: mesh format {fmt!r} is not accepted; use one of {sorted(MESH_FORMATS)}", [field])
+    if fmt == "glb":
+        check_gltf_nodes(data, field)
     try:
         loaded = trimesh.load(io.BytesIO(data), file_type=fmt, process=False, force="scene" if fmt == "glb" else None)
         if isinstance(loaded, trimesh.Scene):

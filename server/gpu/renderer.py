@@ -75,29 +75,42 @@ class Renderer:
         self._targets: OrderedDict[tuple, _Targets] = OrderedDict()
         self._toon_luts: OrderedDict[tuple, moderngl.Texture] = OrderedDict()
 
+    def resources(self) -> dict[str, int]:
+        """The GL objects this renderer holds, by kind (each cache is bounded)."""
+        return {
+            "programs": len(self.programs),
+            "vertex_arrays": len(self._vaos) + (self._skybox_vao is not None),
+            "meshes": len(self.meshes._meshes),
+            "textures": len(self.textures) + len(self._toon_luts),
+            "framebuffers": len(self._targets),
+        }
+
     def _forget_program(self, key) -> None:
         for stale in [k for k in self._vaos if k[0] == key]:
             self._vaos.pop(stale).release()
 
     def _bind_textures(self, scene: Scene, key: FeatureKey, program) -> None:
+        """Bind only the samplers the linked program really reads: the GLSL compiler drops
+        one whose result cannot reach a pixel (a texture on a mesh with no lights, say)."""
         m = scene.material
+
+        def bind(uniform: str, unit: int, texture) -> None:
+            if uniform in program:
+                texture().use(location=unit)
+                program[uniform].value = unit
+
         if scene.lighting == "cel":
-            self._toon_lut(scene.cel.table).use(location=TOON_LUT_UNIT)
-            program["u_toon_lut"].value = TOON_LUT_UNIT
+            bind("u_toon_lut", TOON_LUT_UNIT, lambda: self._toon_lut(scene.cel.table))
         if key.diffuse_map:
-            self.textures.image(self.assets, m.diffuse_map).use(location=DIFFUSE_UNIT)
-            program["u_diffuse_map"].value = DIFFUSE_UNIT
+            bind("u_diffuse_map", DIFFUSE_UNIT, lambda: self.textures.image(self.assets, m.diffuse_map))
         if key.normal_map:
-            tex = (
+            bind("u_normal_map", NORMAL_UNIT, lambda: (
                 self.textures.image(self.assets, m.normal_map.texture)
                 if m.normal_map is not None
                 else self.textures.bump_normals(self.assets, m.bump_map.texture, m.bump_map.strength)
-            )
-            tex.use(location=NORMAL_UNIT)
-            program["u_normal_map"].value = NORMAL_UNIT
+            ))
         if key.environment:
-            self.textures.cubemap(self.assets, scene.environment.cubemap).use(location=ENVIRONMENT_UNIT)
-            program["u_environment"].value = ENVIRONMENT_UNIT
+            bind("u_environment", ENVIRONMENT_UNIT, lambda: self.textures.cubemap(self.assets, scene.environment.cubemap))
 
     def _toon_lut(self, table) -> moderngl.Texture:
         """The cel colour table as an N×1 float texture, nearest and clamped (made once per table)."""
@@ -202,7 +215,7 @@ class Renderer:
             # After the mesh, where the depth buffer still holds the far plane.
             write_uniforms(skybox, uniforms)
             self.textures.cubemap(self.assets, scene.environment.cubemap).use(location=ENVIRONMENT_UNIT)
-            skybox["u_environment"].value = ENVIRONMENT_UNIT
+            skybox["u_environment"].value = ENVIRONMENT_UNIT  # the skybox always samples it
             ctx.depth_func = "<="
             if self._skybox_vao is None:
                 self._skybox_vao = ctx.vertex_array(skybox, [])

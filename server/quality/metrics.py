@@ -7,7 +7,8 @@
 * max_abs: the largest channel difference, in 8-bit levels (0–255).
 * over_tolerance_pct: % of pixels whose largest channel difference exceeds ``tolerance``
   levels.
-* SSIM (scikit-image, Wang et al. 2004: 7×7 window, per channel, averaged), data range 1.
+* SSIM (scikit-image, Wang et al. 2004: 7×7 window, per channel, averaged), data range 1;
+  the window narrows for images smaller than 7 pixels a side.
 """
 
 from __future__ import annotations
@@ -65,7 +66,7 @@ def compare(reference: np.ndarray, test: np.ndarray, tolerance: int = 2) -> Comp
     error_map, flip_mean, _ = flip_evaluator.evaluate(
         np.ascontiguousarray(ref, dtype=np.float32), np.ascontiguousarray(tst, dtype=np.float32), "LDR"
     )
-    ssim = structural_similarity(ref, tst, channel_axis=2, data_range=1.0)
+    ssim = _ssim(ref, tst, structural_similarity)
     worst = np.unravel_index(int(np.argmax(diff)), diff.shape)
     heat = np.clip(np.asarray(error_map) * 255.0 + 0.5, 0, 255).astype(np.uint8)
     buf = io.BytesIO()
@@ -79,6 +80,20 @@ def compare(reference: np.ndarray, test: np.ndarray, tolerance: int = 2) -> Comp
         worst_pixel=(int(worst[0]), int(worst[1])),
         heatmap_png=buf.getvalue(),
     )
+
+
+def _ssim(ref: np.ndarray, tst: np.ndarray, structural_similarity) -> float:
+    """scikit-image's SSIM with its 7×7 window, narrowed (odd) for images under 7 pixels;
+    under 3 pixels a side, the SSIM formula over the whole image (one window)."""
+    side = min(ref.shape[0], ref.shape[1])
+    if side >= 3:
+        win = 7 if side >= 7 else (side if side % 2 else side - 1)
+        return float(structural_similarity(ref, tst, channel_axis=2, data_range=1.0, win_size=win))
+    c1, c2 = 0.01**2, 0.03**2
+    mx, my = ref.mean(), tst.mean()
+    vx, vy = ref.var(), tst.var()
+    cov = ((ref - mx) * (tst - my)).mean()
+    return float((2 * mx * my + c1) * (2 * cov + c2) / ((mx * mx + my * my + c1) * (vx + vy + c2)))
 
 
 def passes(metric: str, value: float, threshold: float) -> bool:

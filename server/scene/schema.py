@@ -153,7 +153,8 @@ class Camera(Strict):
     eye: Vec3 = (0.0, 0.0, 3.0)
     target: Vec3 = (0.0, 0.0, 0.0)
     up: Vec3 = (0.0, 1.0, 0.0)
-    fov_y_deg: FiniteFloat = Field(45.0, gt=0, lt=180)
+    # Below 0.001° the projection's 1/tan(fov/2) leaves float64 (docs/scene.md).
+    fov_y_deg: FiniteFloat = Field(45.0, ge=0.001, lt=180)
     near: FiniteFloat = Field(0.1, gt=0)
     far: FiniteFloat = 100.0
 

@@ -17,6 +17,14 @@ import traceback
 from multiprocessing.connection import Connection
 
 
+def _rss_bytes() -> int | None:
+    try:
+        with open("/proc/self/statm") as f:
+            return int(f.read().split()[1]) * os.sysconf("SC_PAGE_SIZE")
+    except OSError:
+        return None
+
+
 def worker_main(conn: Connection, config: dict | None = None) -> None:
     # Imported here so that the web process, which imports this module to spawn it,
     # never loads the GL stack.
@@ -45,7 +53,7 @@ def worker_main(conn: Connection, config: dict | None = None) -> None:
         if kind == "stop":
             return
         if kind == "info":
-            conn.send(("info", renderer.info))
+            conn.send(("info", dict(renderer.info, resources=renderer.resources(), rss_bytes=_rss_bytes())))
             continue
         if kind != "render":
             conn.send(("error", "internal_error", f"unknown job {kind!r}"))

@@ -21,7 +21,8 @@ from server.config import Settings
 from server.encode import decode_png, encode_png
 from server.geometry.primitives import icosphere
 
-LIMITS = dict(max_mesh_faces=2000, max_upload_bytes=2 * 1024 * 1024, max_texture_side=512)
+# The default scene's sphere has 20,480 triangles: the face limit sits just above it.
+LIMITS = dict(max_mesh_faces=21000, max_upload_bytes=2 * 1024 * 1024, max_texture_side=512)
 
 
 @pytest.fixture(scope="module")
@@ -200,7 +201,7 @@ GOOD = png_bytes(np.zeros((16, 16, 3), np.uint8))
 FACE = {f: (f"{f}.png", png_bytes(np.zeros((8, 8, 3), np.uint8))) for f in ("px", "nx", "py", "ny", "pz", "nz")}
 OBJ_NAN = b"v 0 0 0\nv 1 0 0\nv nan 1 0\nf 1 2 3\n"
 OBJ_RANGE = b"v 0 0 0\nv 1 0 0\nv 0 1 0\nf 1 2 7\n"
-BIG_MESH = trimesh.exchange.obj.export_obj(sphere_trimesh(4)).encode()  # 5120 faces > 2000
+BIG_MESH = trimesh.exchange.obj.export_obj(trimesh.creation.torus(1, 0.3, major_sections=110, minor_sections=100)).encode()  # 22,000 faces
 
 BAD_UPLOADS = [
     ("five faces", {k: v for k, v in FACE.items() if k != "nz"}, None, 422),

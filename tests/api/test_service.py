@@ -186,7 +186,7 @@ def test_graceful_shutdown_finishes_in_flight_renders():
 def small_limits():
     settings = Settings(
         workers=2, max_width=256, max_height=256, max_pixels=200 * 200, max_lights=3, max_body_bytes=4096,
-        max_mesh_faces=5000, max_batch=3,
+        max_mesh_faces=21000, max_batch=3,  # just above the default sphere's 20,480
     )
     with TestClient(create_app(settings)) as c:
         yield c
@@ -195,12 +195,14 @@ def small_limits():
 @pytest.mark.parametrize(
     "body, loc, limit",
     [
-        ({"width": 257}, ["width"], "256"),
-        ({"height": 300}, ["height"], "256"),
+        ({"width": 257, "height": 64}, ["width"], "256"),
+        ({"height": 300, "width": 64}, ["height"], "256"),
         ({"width": 250, "height": 250}, ["height"], "40000"),
-        ({"lights": [{"type": "point"}] * 4}, ["lights"], "3"),
-        ({"mesh": {"primitive": "sphere", "subdivisions": 6}}, ["mesh"], "5000"),
-        ({"mesh": {"primitive": "torus", "major_sections": 100, "minor_sections": 30}}, ["mesh"], "5000"),
+        ({"width": 64, "height": 64, "lights": [{"type": "point"}] * 4}, ["lights"], "3"),
+        ({"width": 64, "height": 64, "mesh": {"primitive": "sphere", "subdivisions": 6}}, ["mesh"], "21000"),
+        ({"width": 64, "height": 64, "mesh": {"primitive": "torus", "major_sections": 200, "minor_sections": 60}}, ["mesh"], "21000"),
+        # A default that breaks a configured limit is refused too (512 > 256).
+        ({}, ["width"], "256"),
     ],
 )
 def test_limits_are_422_naming_limit_and_value(small_limits, body, loc, limit):

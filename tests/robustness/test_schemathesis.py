@@ -18,9 +18,9 @@ from server.config import Settings
 
 EXAMPLES = int(os.environ.get("SHADEPLAY_SCHEMATHESIS_EXAMPLES", "25"))
 _dir = tempfile.mkdtemp(prefix="shadeplay-schemathesis-")
-# Small limits keep generated scenes cheap; the code paths are the same.
-app = create_app(Settings(workers=2, asset_dir=f"{_dir}/a", jobs_db=f"{_dir}/j.db", max_width=128, max_height=128,
-                          max_pixels=128 * 128, render_timeout_s=20, max_queue=256, log_level="WARNING"))
+# A pixel limit keeps generated scenes cheap (the default 512² still renders).
+app = create_app(Settings(workers=2, asset_dir=f"{_dir}/a", jobs_db=f"{_dir}/j.db", max_pixels=512 * 512,
+                          render_timeout_s=20, max_queue=256, log_level="WARNING"))
 # From the document itself: loading it through the app would run (and replace) its lifespan.
 schema = schemathesis.openapi.from_dict(app.openapi())
 
