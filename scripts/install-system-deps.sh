@@ -1,8 +1,9 @@
 #!/bin/sh
 # The Debian packages shadeplay needs at run time, installed only when missing.
 # Used by `make run`, `make test` (and so CI) and by docker/Dockerfile, so all three
-# take the same steps.  With --test it adds Debian's chromium (and libatomic1), which
-# the browser tests drive (a test tool's own browser download cannot work here).
+# take the same steps.  With --test it adds what the tests drive: Debian's chromium for
+# the browser tests (a test tool's own browser download cannot work here; libatomic1 for
+# playwright's bundled driver), wrk for the load runs and redis-server.
 # libgl1 is there because glcontext loads libGL.so.1 beside EGL for the GL entry points;
 # libegl-mesa0 is named because libegl1 only recommends it, and without a vendor library
 # EGL finds no implementation.
@@ -11,7 +12,7 @@ set -eu
 PACKAGES="libegl1 libegl-mesa0 libgl1 libgl1-mesa-dri"
 if [ "${1:-}" = "--test" ]; then
     # libatomic1: the Node.js driver bundled in the playwright wheel links against it.
-    PACKAGES="$PACKAGES chromium libatomic1"
+    PACKAGES="$PACKAGES chromium libatomic1 wrk redis-server"
 fi
 missing=""
 for pkg in $PACKAGES; do

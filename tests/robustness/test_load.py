@@ -1,0 +1,50 @@
+"""Bounded load runs on loopback with wrk (Debian's): no errors below the queue limit,
+clean 503s with Retry-After above it.  Figures: docs/reliability.md."""
+
+from __future__ import annotations
+
+import json
+import shutil
+import subprocess
+from pathlib import Path
+
+import pytest
+
+from tests.live import LiveServer
+
+LUA = Path(__file__).resolve().parent / "wrk" / "render.lua"
+WRK = shutil.which("wrk") or "/usr/bin/wrk"
+
+
+def run_wrk(url: str, connections: int, seconds: int) -> dict:
+    out = subprocess.run([WRK, "-t2", f"-c{connections}", f"-d{seconds}s", "--timeout", "30s", "-s", str(LUA), url],
+                         capture_output=True, text=True, timeout=seconds + 60)
+    assert out.returncode == 0, out.stderr
+    line = next(line for line in out.stdout.splitlines() if line.startswith("STATUS "))
+    result = json.loads(line[len("STATUS "):])
+    print(json.dumps(result))
+    return result
+
+
+def test_below_the_queue_limit_nothing_fails(tmp_path):
+    server = LiveServer(workers=2, max_queue="64", asset_dir=str(tmp_path / "a"), jobs_db=str(tmp_path / "j.db"),
+                        png_cache_bytes="0", log_level="WARNING")
+    try:
+        r = run_wrk(server.url, connections=8, seconds=8)
+    finally:
+        server.stop()
+    assert r["counts"] == {"200": r["requests"]} and r["socket_errors"] == 0
+    assert r["requests"] > 50
+
+
+def test_above_the_queue_limit_the_excess_gets_503_with_retry_after(tmp_path):
+    server = LiveServer(workers=1, max_queue="2", asset_dir=str(tmp_path / "a"), jobs_db=str(tmp_path / "j.db"),
+                        png_cache_bytes="0", log_level="WARNING")
+    try:
+        r = run_wrk(server.url, connections=16, seconds=5)
+        after = server.client.post("/v1/render", json={"width": 8, "height": 8})
+    finally:
+        server.stop()
+    assert set(r["counts"]) <= {"200", "503"} and r["counts"].get("503", 0) > 0 and r["counts"].get("200", 0) > 0
+    assert r["no_retry_after"] == 0 and r["socket_errors"] == 0
+    assert after.status_code == 200  # and it recovers at once
