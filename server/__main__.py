@@ -1,4 +1,5 @@
-"""python -m server [serve] [--host H] [--port P] [--workers N] · python -m server schema"""
+"""python -m server [serve] [--host H] [--port P] [--workers N] · python -m server schema
+· python -m server worker (a Redis/RQ queue worker, with SHADEPLAY_REDIS_URL)"""
 
 from __future__ import annotations
 
@@ -9,7 +10,7 @@ import sys
 
 def main(argv: list[str] | None = None) -> int:
     argv = list(sys.argv[1:] if argv is None else argv)
-    command = argv.pop(0) if argv and argv[0] in ("serve", "schema") else "serve"
+    command = argv.pop(0) if argv and argv[0] in ("serve", "schema", "worker") else "serve"
     if command == "schema":
         from server.api.meta import scene_json_schema
 
@@ -19,6 +20,15 @@ def main(argv: list[str] | None = None) -> int:
     from server.config import Settings
 
     defaults = Settings()
+    if command == "worker":
+        # A queue worker for scale-out (SHADEPLAY_REDIS_URL): renders and grades jobs.
+        if not defaults.redis_url:
+            print("python -m server worker needs SHADEPLAY_REDIS_URL", file=sys.stderr)
+            return 2
+        from server.queue import run_worker
+
+        run_worker(defaults.redis_url)
+        return 0
     parser = argparse.ArgumentParser(prog="python -m server", description="serve shadeplay")
     parser.add_argument("--host", default=defaults.host)
     parser.add_argument("--port", type=int, default=defaults.port)

@@ -39,8 +39,11 @@ class Settings(BaseSettings):
 
     # Where uploaded assets live (content-addressed .npz files; survive restarts).
     asset_dir: str = "./data/assets"
-    # Grading jobs (POST /v1/grade with "async": true) persist here.
+    # Grading jobs (POST /v1/grade with "async": true) persist here...
     jobs_db: str = "./data/jobs.sqlite3"
+    # ...unless a Redis URL is set: then async grades and batch renders go through an RQ
+    # queue that `python -m server worker` processes on any number of machines.
+    redis_url: str | None = None
 
     # Recent PNGs kept in memory, keyed by ETag; 0 turns the cache off.
     png_cache_bytes: int = Field(64 * MiB, ge=0)

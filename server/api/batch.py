@@ -44,6 +44,36 @@ async def render_batch(request: Request, renderer: RenderDep, settings: Settings
             loc=["scenes"],
         )
 
+    if settings.redis_url:
+        results = await _through_the_queue(scenes, settings, assets)
+    else:
+        results = await _in_process(scenes, renderer, settings, assets)
+    return _zip(results)
+
+
+async def _through_the_queue(scenes: list, settings, assets) -> list[dict]:
+    """Scale-out: every valid scene becomes a job on the shared Redis queue."""
+    from server.queue import render_many
+
+    entries: list[dict] = []
+    valid: list[tuple[int, dict]] = []
+    for index, data in enumerate(scenes):
+        try:
+            scene = parse_scene(data, settings, prefix=("scenes", index), assets=assets)
+            valid.append((index, scene.model_dump(mode="json")))
+            entries.append({"index": index})
+        except ShadeplayError as exc:
+            entries.append({"index": index, "status": exc.status, "error": exc.to_dict()})
+    pngs = await render_many(settings.redis_url, [s for _, s in valid], settings.render_timeout_s)
+    for (index, _), png in zip(valid, pngs):
+        if isinstance(png, Exception):
+            entries[index] |= {"status": 502, "error": {"type": "render_failed", "message": str(png)}}
+        else:
+            entries[index] |= {"status": 200, "file": f"{index:03d}.png", "png": png}
+    return entries
+
+
+async def _in_process(scenes: list, renderer, settings, assets) -> list[dict]:
     # As many at a time as there are render processes: a batch shares the queue fairly.
     gate = asyncio.Semaphore(renderer.pool.size)
 
@@ -59,7 +89,10 @@ async def render_batch(request: Request, renderer: RenderDep, settings: Settings
             return entry | {"status": 502, "error": {"type": "render_failed", "message": str(exc)}}
         return entry | {"status": 200, "file": f"{index:03d}.png", "etag": out.etag, "png": out.png}
 
-    results = await asyncio.gather(*(one(i, s) for i, s in enumerate(scenes)))
+    return list(await asyncio.gather(*(one(i, s) for i, s in enumerate(scenes))))
+
+
+def _zip(results: list[dict]) -> Response:
     buf = io.BytesIO()
     with zipfile.ZipFile(buf, "w", compression=zipfile.ZIP_STORED) as zf:  # PNGs are compressed already
         for r in results:

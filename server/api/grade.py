@@ -49,6 +49,11 @@ def renderer_fn(service):
 @router.post("/v1/grade", openapi_extra=GRADE_BODY, responses={202: {"description": "queued: see GET /v1/jobs/{id}"}})
 async def grade_route(request: Request, service: RenderDep, settings: SettingsDep, assets: AssetsDep):
     req = check_request(await read_json(request, settings.max_body_bytes))
+    if req["async"] and settings.redis_url:
+        from server.queue import enqueue_grade
+
+        job_id = await asyncio.to_thread(enqueue_grade, settings.redis_url, req, len(req["scenes"]))
+        return JSONResponse({"job": job_id, "status": "queued", "url": f"/v1/jobs/{job_id}"}, status_code=202)
     if req["async"]:
         jobs = request.app.state.jobs
         job_id = jobs.create("grade", req, len(req["scenes"]))
@@ -58,8 +63,13 @@ async def grade_route(request: Request, service: RenderDep, settings: SettingsDe
 
 
 @router.get("/v1/jobs/{job_id}")
-async def job(job_id: str, request: Request) -> dict:
-    found = request.app.state.jobs.get(job_id)
+async def job(job_id: str, request: Request, settings: SettingsDep) -> dict:
+    if settings.redis_url:
+        from server.queue import job_status
+
+        found = await asyncio.to_thread(job_status, settings.redis_url, job_id)
+    else:
+        found = request.app.state.jobs.get(job_id)
     if found is None:
         raise ShadeplayError("unknown_job", f"no job {job_id!r}", status=404)
     return found
