@@ -36,6 +36,7 @@ class Settings(BaseSettings):
     max_upload_bytes: int = Field(32 * MiB, ge=1024)
     max_texture_side: int = Field(4096, ge=1)
     max_batch: int = Field(64, ge=1)
+    max_grade_scenes: int = Field(32, ge=1, le=32)
 
     # Where uploaded assets live (content-addressed .npz files; survive restarts).
     asset_dir: str = "./data/assets"

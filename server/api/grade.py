@@ -48,7 +48,7 @@ def renderer_fn(service):
 
 @router.post("/v1/grade", openapi_extra=GRADE_BODY, responses={202: {"description": "queued: see GET /v1/jobs/{id}"}})
 async def grade_route(request: Request, service: RenderDep, settings: SettingsDep, assets: AssetsDep):
-    req = check_request(await read_json(request, settings.max_body_bytes))
+    req = check_request(await read_json(request, settings.max_body_bytes), settings.max_grade_scenes)
     if req["async"] and settings.redis_url:
         from server.queue import enqueue_grade
 

@@ -41,7 +41,7 @@ def _bad(message: str, loc: list) -> ShadeplayError:
     return ShadeplayError("validation_error", f"{'.'.join(map(str, loc))}: {message}", loc=loc)
 
 
-def check_request(body: Any) -> dict:
+def check_request(body: Any, max_scenes: int = MAX_SCENES) -> dict:
     """The request's envelope (each scene is validated when it is graded)."""
     if not isinstance(body, dict):
         raise _bad("a grade request is a JSON object", [])
@@ -55,8 +55,8 @@ def check_request(body: Any) -> dict:
     scenes = body.get("scenes", [{}])
     if not isinstance(scenes, list) or not scenes or not all(isinstance(s, dict) for s in scenes):
         raise _bad("a list of 1 to 32 scene objects", ["scenes"])
-    if len(scenes) > MAX_SCENES:
-        raise _bad(f"{len(scenes)} scenes is over the limit of {MAX_SCENES}", ["scenes"])
+    if len(scenes) > max_scenes:
+        raise _bad(f"{len(scenes)} scenes is over the limit of {max_scenes} (SHADEPLAY_MAX_GRADE_SCENES)", ["scenes"])
     metric = body.get("metric", "flip")
     if metric not in METRICS:
         raise _bad(f"one of {', '.join(METRICS)}", ["metric"])

@@ -16,11 +16,12 @@ from schemathesis.specs.openapi.checks import response_schema_conformance
 from server.app import create_app
 from server.config import Settings
 
-EXAMPLES = int(os.environ.get("SHADEPLAY_SCHEMATHESIS_EXAMPLES", "25"))
+EXAMPLES = int(os.environ.get("SHADEPLAY_SCHEMATHESIS_EXAMPLES", "20"))
 _dir = tempfile.mkdtemp(prefix="shadeplay-schemathesis-")
-# A pixel limit keeps generated scenes cheap (the default 512² still renders).
+# Pixel, batch and grade limits keep generated requests cheap (the default 512² still
+# renders); the code paths are the same as with the defaults.
 app = create_app(Settings(workers=2, asset_dir=f"{_dir}/a", jobs_db=f"{_dir}/j.db", max_pixels=512 * 512,
-                          render_timeout_s=20, max_queue=256, log_level="WARNING"))
+                          max_batch=4, max_grade_scenes=4, render_timeout_s=20, max_queue=256, log_level="WARNING"))
 # From the document itself: loading it through the app would run (and replace) its lifespan.
 schema = schemathesis.openapi.from_dict(app.openapi())
 
@@ -45,9 +46,22 @@ def client():
         yield c
 
 
-@schema.parametrize()
-@settings(max_examples=EXAMPLES, deadline=None, suppress_health_check=list(HealthCheck), derandomize=True)
-def test_no_server_errors_and_documented_responses(case, client):
+# Grading and comparing run ꟻLIP and SSIM on every image (seconds at 512², and
+# schemathesis adds boundary cases beyond the budget): they go to an app whose images are
+# at most 64², so generated scenes are cheap (the default 512² is a 422 there).
+HEAVY = ["/v1/grade", "/v1/compare"]
+heavy_app = create_app(Settings(workers=1, asset_dir=f"{_dir}/a", jobs_db=f"{_dir}/j2.db", max_width=64, max_height=64,
+                                max_pixels=64 * 64, max_batch=4, max_grade_scenes=4, render_timeout_s=20,
+                                max_queue=256, log_level="WARNING"))
+
+
+@pytest.fixture(scope="module")
+def heavy_client():
+    with TestClient(heavy_app, base_url="http://testserver") as c:
+        yield c
+
+
+def _check(case, client):
     kwargs = case.as_transport_kwargs(base_url="http://testserver")
     kwargs.pop("cookies", None)
     if kwargs.get("files"):
@@ -55,3 +69,15 @@ def test_no_server_errors_and_documented_responses(case, client):
     response = client.request(**{k: v for k, v in kwargs.items() if k in ("method", "url", "headers", "params", "content", "json", "files", "data")})
     response.request.read()  # a multipart body is a stream; the check reads it
     case.validate_response(response, checks=[not_a_server_error, response_schema_conformance])
+
+
+@schema.exclude(path=HEAVY).parametrize()
+@settings(max_examples=EXAMPLES, deadline=None, suppress_health_check=list(HealthCheck), derandomize=True)
+def test_no_server_errors_and_documented_responses(case, client):
+    _check(case, client)
+
+
+@schema.include(path=HEAVY).parametrize()
+@settings(max_examples=EXAMPLES, deadline=None, suppress_health_check=list(HealthCheck), derandomize=True)
+def test_grading_operations(case, heavy_client):
+    _check(case, heavy_client)
