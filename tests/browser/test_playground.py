@@ -2,8 +2,12 @@
 
 from __future__ import annotations
 
+import hashlib
 import json
+import os
 import shutil
+import time
+from pathlib import Path
 
 import pytest
 
@@ -11,6 +15,8 @@ from tests.live import LiveServer
 
 CHROMIUM = shutil.which("chromium") or "/usr/bin/chromium"
 FLAGS = ["--headless", "--no-sandbox", "--disable-gpu", "--disable-background-networking"]
+# Screenshots of each test's end state, kept as artifacts (build/ is not committed).
+ARTIFACTS = Path(os.environ.get("SHADEPLAY_ARTIFACTS", Path(__file__).resolve().parents[2] / "build" / "browser"))
 
 
 @pytest.fixture(scope="module")
@@ -32,15 +38,28 @@ def browser():
 
 
 @pytest.fixture
-def page(server, browser):
+def page(server, browser, request):
     page = browser.new_page(viewport={"width": 1280, "height": 800})
     errors = []
     page.on("pageerror", lambda e: errors.append(str(e)))
+    # Console errors count too, except the 422s a test provokes on purpose.
+    page.on("console", lambda m: m.type == "error" and "422" not in m.text and errors.append(m.text))
     page.goto(server.url + "/")
     page.wait_for_function("() => window.__playground && window.__playground.applied > 0")
     yield page
+    ARTIFACTS.mkdir(parents=True, exist_ok=True)
+    page.screenshot(path=str(ARTIFACTS / f"{request.node.name}.png"), full_page=True)
     assert not errors, errors
     page.close()
+
+
+def image_digest(page) -> str:
+    data = page.evaluate("""async () => {
+        const r = await fetch(document.getElementById('image').src);
+        const b = new Uint8Array(await r.arrayBuffer());
+        return Array.from(b).join(',');
+    }""")
+    return hashlib.sha256(data.encode()).hexdigest()
 
 
 def applied_scene(page) -> dict:
@@ -58,6 +77,35 @@ def field(page, loc: str):
 def test_first_render_shows_image_and_timing(page):
     page.wait_for_function("() => { const i = document.getElementById('image'); return i.complete && i.naturalWidth === 512; }")
     assert "draw" in page.inner_text("#timing") and "ms" in page.inner_text("#timing")
+
+
+def test_moving_the_shininess_slider_changes_pixels_and_json(page):
+    before = image_digest(page)
+    applied = page.evaluate("() => window.__playground.applied")
+    slider = field(page, "material.shininess").locator("input[type=range]")
+    t0 = time.perf_counter()
+    slider.fill("20")
+    page.wait_for_function(f"() => window.__playground.applied > {applied}")
+    latency_ms = (time.perf_counter() - t0) * 1e3
+    print(f"slider to new picture: {latency_ms:.0f} ms")
+    (ARTIFACTS / "slider-latency.txt").parent.mkdir(parents=True, exist_ok=True)
+    (ARTIFACTS / "slider-latency.txt").write_text(f"{latency_ms:.0f} ms\n")
+    assert applied_scene(page)["material"]["shininess"] == 20
+    assert json.loads(page.input_value("#scene"))["material"]["shininess"] == 20
+    assert image_digest(page) != before  # the pixels changed, not just the state
+
+
+def test_switching_a_lights_type_swaps_its_fields(page):
+    light = 'fieldset:has(> legend:text-matches("Light 1"))'
+    assert page.locator(f"{light} >> text=c1 (constant)").count() == 1
+    page.select_option('#controls .field[data-loc="lights.0.type"] select', "spot")
+    wait_applied(page, "s.lights[0].type === 'spot'")
+    assert page.locator(f"{light} >> text=Cutoff").count() == 1
+    page.select_option('#controls .field[data-loc="lights.0.type"] select', "directional")
+    wait_applied(page, "s.lights[0].type === 'directional'")
+    assert page.locator(f"{light} >> text=c1 (constant)").count() == 0
+    assert page.locator(f"{light} >> text=Cutoff").count() == 0
+    assert page.locator(f"{light} >> text=Position").count() == 0
 
 
 def test_a_control_updates_json_url_and_image(page):
@@ -147,14 +195,17 @@ def test_editing_the_json_updates_the_controls(page):
     assert field(page, "material.shininess").locator("input[type=number]").input_value() == "12"
 
 
-def test_compare_gouraud_and_phong(page):
+def test_compare_gouraud_and_phong_at_low_tessellation(page):
+    field(page, "mesh.subdivisions").locator("input").fill("1")
+    wait_applied(page, "s.mesh.subdivisions === 1")
     page.select_option("#compare-field", "shading")
     page.select_option("#compare-a", "gouraud")
     page.select_option("#compare-b", "phong")
     page.click("#compare-variants")
     page.wait_for_selector("#compare-results:not([hidden])")
     page.wait_for_function("() => document.getElementById('cmp-psnr').textContent !== ''")
-    assert float(page.inner_text("#cmp-psnr")) < 60 and int(page.inner_text("#cmp-max")) > 0
+    assert float(page.inner_text("#cmp-psnr")) < 40 and int(page.inner_text("#cmp-max")) > 50
+    assert float(page.inner_text("#cmp-flip")) > 0.01
     assert page.get_attribute("#compare-heatmap", "src").startswith("data:image/png")
 
 
