@@ -6,7 +6,6 @@ tangents when a tangent-space normal map is, face centres for flat shading.
 
 from __future__ import annotations
 
-from collections import OrderedDict
 from dataclasses import dataclass
 
 import moderngl
@@ -14,6 +13,7 @@ import numpy as np
 
 from server.geometry.primitives import TriangleMesh, build
 from server.geometry.tangents import vertex_tangents
+from server.lru import LRU, release
 
 
 @dataclass
@@ -62,21 +62,16 @@ class MeshCache:
     """An LRU of uploaded meshes, bounded in entries, keyed by the mesh's scene JSON."""
 
     def __init__(self, ctx: moderngl.Context, assets=None, capacity: int = 16) -> None:
-        self.ctx, self.assets, self.capacity = ctx, assets, capacity
-        self._meshes: OrderedDict[tuple, GpuMesh] = OrderedDict()
+        self.ctx, self.assets = ctx, assets
+        self._meshes: LRU[GpuMesh] = LRU(capacity, release)
 
     def get(self, mesh_spec, flat: bool, uv: bool = False, tangents: bool = False) -> tuple[tuple, GpuMesh]:
         key = (mesh_spec.model_dump_json(), flat, uv, tangents)
-        gpu = self._meshes.get(key)
-        if gpu is None:
-            gpu = upload(self.ctx, build(mesh_spec, self.assets), flat, uv, tangents)
-            self._meshes[key] = gpu
-            while len(self._meshes) > self.capacity:
-                _, old = self._meshes.popitem(last=False)
-                old.release()
-        else:
-            self._meshes.move_to_end(key)
-        return key, gpu
+        make = lambda: upload(self.ctx, build(mesh_spec, self.assets), flat, uv, tangents)  # noqa: E731
+        return key, self._meshes.get_or_make(key, make)
+
+    def __len__(self) -> int:
+        return len(self._meshes)
 
     def __contains__(self, key: tuple) -> bool:
         return key in self._meshes

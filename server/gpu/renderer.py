@@ -8,7 +8,6 @@ vertex arrays and framebuffers are kept for the next request.
 from __future__ import annotations
 
 import time
-from collections import OrderedDict
 from dataclasses import dataclass, field
 
 import moderngl
@@ -18,6 +17,7 @@ from server.gpu.context import create_context, gl_info
 from server.gpu.meshes import MeshCache
 from server.gpu.textures import TextureCache
 from server.gpu.uniforms import scene_uniforms, write_uniforms
+from server.lru import LRU, release
 from server.scene.schema import Scene
 from server.shading.cache import ProgramCache
 from server.shading.features import FeatureKey, OutlineKey, SkyboxKey
@@ -71,16 +71,17 @@ class Renderer:
         # Filter across cube faces (the lecture's GL_TEXTURE_CUBE_MAP_SEAMLESS).
         self.ctx.enable_direct(GL_TEXTURE_CUBE_MAP_SEAMLESS)
         self._skybox_vao: moderngl.VertexArray | None = None
-        self._vaos: OrderedDict[tuple, moderngl.VertexArray] = OrderedDict()
-        self._targets: OrderedDict[tuple, _Targets] = OrderedDict()
-        self._toon_luts: OrderedDict[tuple, moderngl.Texture] = OrderedDict()
+        self._vaos: LRU[moderngl.VertexArray] = LRU(64, release)
+        # Keep a few target sizes: a playground alternates between two or three.
+        self._targets: LRU[_Targets] = LRU(4, release)
+        self._toon_luts: LRU[moderngl.Texture] = LRU(16, release)
 
     def resources(self) -> dict[str, int]:
         """The GL objects this renderer holds, by kind (each cache is bounded)."""
         return {
             "programs": len(self.programs),
             "vertex_arrays": len(self._vaos) + (self._skybox_vao is not None),
-            "meshes": len(self.meshes._meshes),
+            "meshes": len(self.meshes),
             "textures": len(self.textures) + len(self._toon_luts),
             "framebuffers": len(self._targets),
         }
@@ -115,47 +116,28 @@ class Renderer:
     def _toon_lut(self, table) -> moderngl.Texture:
         """The cel colour table as an N×1 float texture, nearest and clamped (made once per table)."""
         key = tuple(tuple(c) for c in table)
-        tex = self._toon_luts.get(key)
-        if tex is None:
-            data = np.asarray(key, dtype="f4")
-            tex = self.ctx.texture((len(key), 1), 3, data.tobytes(), dtype="f4")
+
+        def make() -> moderngl.Texture:
+            tex = self.ctx.texture((len(key), 1), 3, np.asarray(key, dtype="f4").tobytes(), dtype="f4")
             tex.filter = (moderngl.NEAREST, moderngl.NEAREST)
             tex.repeat_x = tex.repeat_y = False  # clamp to edge
-            self._toon_luts[key] = tex
-            while len(self._toon_luts) > 16:
-                self._toon_luts.popitem(last=False)[1].release()
-        else:
-            self._toon_luts.move_to_end(key)
-        return tex
+            return tex
 
-    def _vertex_array(self, key: FeatureKey, program, mesh_key, gpu_mesh) -> moderngl.VertexArray:
-        vao_key = (key, mesh_key)
-        vao = self._vaos.get(vao_key)
-        if vao is None:
+        return self._toon_luts.get_or_make(key, make)
+
+    def _vertex_array(self, key, program, mesh_key, gpu_mesh) -> moderngl.VertexArray:
+        def make() -> moderngl.VertexArray:
             content = [(buf, fmt, name) for name, (buf, fmt) in gpu_mesh.buffers.items() if name in program]
-            vao = self.ctx.vertex_array(program, content, index_buffer=gpu_mesh.index_buffer, index_element_size=4)
-            self._vaos[vao_key] = vao
-            while len(self._vaos) > 64:
-                self._vaos.popitem(last=False)[1].release()
-        else:
-            self._vaos.move_to_end(vao_key)
+            return self.ctx.vertex_array(program, content, index_buffer=gpu_mesh.index_buffer, index_element_size=4)
+
+        vao = self._vaos.get_or_make((key, mesh_key), make)
         # A mesh evicted from the mesh cache takes its vertex arrays with it.
         for stale in [k for k in self._vaos if k[1] not in self.meshes]:
             self._vaos.pop(stale).release()
         return vao
 
     def _targets_for(self, width: int, height: int, samples: int) -> _Targets:
-        key = (width, height, samples)
-        t = self._targets.get(key)
-        if t is None:
-            t = _Targets(self.ctx, width, height, samples)
-            self._targets[key] = t
-            # Keep a few sizes: a playground alternates between two or three.
-            while len(self._targets) > 4:
-                self._targets.popitem(last=False)[1].release()
-        else:
-            self._targets.move_to_end(key)
-        return t
+        return self._targets.get_or_make((width, height, samples), lambda: _Targets(self.ctx, width, height, samples))
 
     def render(self, scene: Scene) -> RenderResult:
         # Make this context current: a process may hold several (the tests do), and GL

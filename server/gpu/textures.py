@@ -7,27 +7,19 @@ convention, row 0 first).  Both are mipmapped with trilinear filtering; 2D textu
 
 from __future__ import annotations
 
-from collections import OrderedDict
-
 import moderngl
 import numpy as np
+
+from server.lru import LRU, release
 
 
 class TextureCache:
     def __init__(self, ctx: moderngl.Context, capacity: int = 32) -> None:
-        self.ctx, self.capacity = ctx, capacity
-        self._items: OrderedDict[tuple, moderngl.Texture | moderngl.TextureCube] = OrderedDict()
+        self.ctx = ctx
+        self._items: LRU[moderngl.Texture | moderngl.TextureCube] = LRU(capacity, release)
 
     def _keep(self, key: tuple, make):
-        tex = self._items.get(key)
-        if tex is None:
-            tex = make()
-            self._items[key] = tex
-            while len(self._items) > self.capacity:
-                self._items.popitem(last=False)[1].release()
-        else:
-            self._items.move_to_end(key)
-        return tex
+        return self._items.get_or_make(key, make)
 
     def _texture_2d(self, pixels: np.ndarray) -> moderngl.Texture:
         h, w = pixels.shape[:2]

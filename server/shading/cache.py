@@ -9,12 +9,12 @@ A student's compile or link error becomes a ``shader_compile_error`` naming stag
 from __future__ import annotations
 
 import re
-from collections import OrderedDict
 from typing import Callable
 
 import moderngl
 
 from server.errors import ShadeplayError
+from server.lru import LRU
 from server.shading.compose import program_source
 
 # Mesa: "0:12(5): error: `foo' undeclared"; other drivers write "ERROR: 0:12: ...".
@@ -52,21 +52,30 @@ class ProgramCache:
     def __init__(self, ctx: moderngl.Context, max_custom: int = 64) -> None:
         self.ctx = ctx
         self._programs: dict = {}
-        self._custom: OrderedDict = OrderedDict()
-        self.max_custom = max_custom
+        self._custom: LRU[moderngl.Program] = LRU(max_custom, self._evict)
         self.on_evict: Callable[[object], None] | None = None
         self.compiles = 0
         self.hits = 0
 
+    @property
+    def max_custom(self) -> int:
+        return self._custom.capacity
+
+    @max_custom.setter
+    def max_custom(self, n: int) -> None:
+        self._custom.capacity = n
+
+    def _evict(self, key, program: moderngl.Program) -> None:
+        if self.on_evict is not None:
+            self.on_evict(key)  # the renderer drops its vertex arrays of this program first
+        program.release()
+
     def get(self, key) -> tuple[moderngl.Program, bool]:
         """The program for ``key`` and whether it had to be compiled now."""
         custom = getattr(key, "custom", False)
-        table = self._custom if custom else self._programs
-        program = table.get(key)
+        program = (self._custom if custom else self._programs).get(key)
         if program is not None:
             self.hits += 1
-            if custom:
-                self._custom.move_to_end(key)
             return program, False
         vertex, fragment = program_source(key)
         try:
@@ -80,13 +89,11 @@ class ProgramCache:
             raise ShadeplayError(
                 "shader_compile_error", f"the shader does not compile: {where}: {first['message']}", errors=errors
             ) from None
-        table[key] = program
+        if custom:
+            self._custom.put(key, program)
+        else:
+            self._programs[key] = program
         self.compiles += 1
-        while len(self._custom) > self.max_custom:
-            old_key, old = self._custom.popitem(last=False)
-            if self.on_evict is not None:
-                self.on_evict(old_key)
-            old.release()
         return program, True
 
     def __len__(self) -> int:

@@ -1,0 +1,56 @@
+"""A bounded least-recently-used map that hands each evicted value to a callback (for GL
+objects, their ``release``), shared by the render process's caches."""
+
+from __future__ import annotations
+
+from collections import OrderedDict
+from typing import Callable, Generic, Hashable, Iterator, TypeVar
+
+V = TypeVar("V")
+
+
+class LRU(Generic[V]):
+    def __init__(self, capacity: int, on_evict: Callable[[Hashable, V], None] | None = None) -> None:
+        self.capacity = capacity
+        self.on_evict = on_evict
+        self._items: OrderedDict[Hashable, V] = OrderedDict()
+
+    def get(self, key: Hashable) -> V | None:
+        value = self._items.get(key)
+        if value is not None:
+            self._items.move_to_end(key)
+        return value
+
+    def get_or_make(self, key: Hashable, make: Callable[[], V]) -> V:
+        value = self.get(key)
+        if value is None:
+            value = make()
+            self.put(key, value)
+        return value
+
+    def put(self, key: Hashable, value: V) -> None:
+        self._items[key] = value
+        self._items.move_to_end(key)
+        while len(self._items) > self.capacity:
+            old_key, old = self._items.popitem(last=False)
+            if self.on_evict is not None:
+                self.on_evict(old_key, old)
+
+    def pop(self, key: Hashable) -> V | None:
+        return self._items.pop(key, None)
+
+    def keys(self) -> list[Hashable]:
+        return list(self._items)
+
+    def __contains__(self, key: Hashable) -> bool:
+        return key in self._items
+
+    def __len__(self) -> int:
+        return len(self._items)
+
+    def __iter__(self) -> Iterator[Hashable]:
+        return iter(list(self._items))
+
+
+def release(_key, obj) -> None:
+    obj.release()
