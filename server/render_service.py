@@ -39,8 +39,8 @@ class RenderService:
         identity = f"shadeplay {__version__}|{gl.get('renderer')}|{gl.get('version')}|"
         return '"' + hashlib.sha256((identity + canonical_json(scene)).encode()).hexdigest() + '"'
 
-    async def render(self, scene: Scene, debug: dict | None = None) -> Rendered:
-        etag = self.etag(scene)
+    async def render(self, scene: Scene, debug: dict | None = None, etag: str | None = None) -> Rendered:
+        etag = etag or self.etag(scene)
         cached = self.cache.get(etag) if not debug else None
         if cached is not None:
             self.metrics.png_cache.labels("hit").inc()

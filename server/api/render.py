@@ -64,7 +64,7 @@ async def render(request: Request, renderer: RenderDep, settings: SettingsDep, a
     etag = renderer.etag(scene)
     if etag_matches(request.headers.get("if-none-match"), etag):
         return Response(status_code=304, headers={"ETag": etag, "Server-Timing": server_timing({"validate": validate_ms})})
-    out = await renderer.render(scene, test_hooks(request, settings))
+    out = await renderer.render(scene, test_hooks(request, settings), etag=etag)
     headers = {
         "ETag": out.etag,
         "Cache-Control": "no-cache",  # revalidate with If-None-Match: 304 costs no render

@@ -2,20 +2,19 @@
 
 from __future__ import annotations
 
-from collections import OrderedDict
-
 import numpy as np
 
 from server.assets import builtin
 from server.assets.bump import height_to_normal
 from server.assets.store import AssetStore, unknown
 from server.geometry.primitives import TriangleMesh
+from server.lru import LRU
 
 
 class Assets:
     def __init__(self, store: AssetStore) -> None:
         self.store = store
-        self._derived: OrderedDict[tuple, np.ndarray] = OrderedDict()
+        self._derived: LRU[np.ndarray] = LRU(8)
 
     def meta(self, asset_id: str) -> dict:
         if asset_id.startswith(builtin.BUILTIN):
@@ -59,11 +58,4 @@ class Assets:
 
     def normal_from_height(self, asset_id: str, strength: float) -> np.ndarray:
         """The bump map converted once per (map, strength) and kept."""
-        key = (asset_id, strength)
-        hit = self._derived.get(key)
-        if hit is None:
-            hit = height_to_normal(self.image(asset_id), strength)
-            self._derived[key] = hit
-            while len(self._derived) > 8:
-                self._derived.popitem(last=False)
-        return hit
+        return self._derived.get_or_make((asset_id, strength), lambda: height_to_normal(self.image(asset_id), strength))

@@ -13,13 +13,13 @@ import hashlib
 import json
 import os
 import tempfile
-from collections import OrderedDict
 from pathlib import Path
 from typing import Any
 
 import numpy as np
 
 from server.errors import ShadeplayError
+from server.lru import LRU
 
 PREFIX = "sha256:"
 
@@ -41,8 +41,8 @@ class AssetStore:
     def __init__(self, root: str | Path, cache_entries: int = 32) -> None:
         self.root = Path(root)
         self.root.mkdir(parents=True, exist_ok=True)
-        self._cache: OrderedDict[str, tuple[dict, dict[str, np.ndarray]]] = OrderedDict()
-        self._cache_entries = cache_entries
+        self._cache: LRU[tuple[dict, dict[str, np.ndarray]]] = LRU(cache_entries)
+        self._meta: LRU[dict] = LRU(1024)
 
     def _path(self, asset_id: str) -> Path:
         if not asset_id.startswith(PREFIX):
@@ -81,7 +81,6 @@ class AssetStore:
     def load(self, asset_id: str) -> tuple[dict, dict[str, np.ndarray]]:
         hit = self._cache.get(asset_id)
         if hit is not None:
-            self._cache.move_to_end(asset_id)
             return hit
         path = self._path(asset_id)
         if not path.exists():
@@ -90,13 +89,26 @@ class AssetStore:
             arrays = {k: z[k] for k in z.files if k != "_meta"}
             meta = json.loads(bytes(z["_meta"]).decode())
         meta["bytes"] = path.stat().st_size
-        self._cache[asset_id] = (meta, arrays)
-        while len(self._cache) > self._cache_entries:
-            self._cache.popitem(last=False)
+        self._cache.put(asset_id, (meta, arrays))
         return meta, arrays
 
     def meta(self, asset_id: str) -> dict:
-        return self.load(asset_id)[0]
+        """The metadata alone: validating a scene must not read a 20 MiB mesh into the web
+        process (np.load reads an .npz member only when it is asked for)."""
+        hit = self._cache.get(asset_id)
+        if hit is not None:
+            return hit[0]
+        cached = self._meta.get(asset_id)
+        if cached is not None:
+            return cached
+        path = self._path(asset_id)
+        if not path.exists():
+            raise unknown(asset_id)
+        with np.load(path, allow_pickle=False) as z:
+            meta = json.loads(bytes(z["_meta"]).decode())
+        meta["bytes"] = path.stat().st_size
+        self._meta.put(asset_id, meta)
+        return meta
 
     def ids(self) -> list[str]:
         return sorted(PREFIX + p.stem for p in self.root.glob("*.npz"))
