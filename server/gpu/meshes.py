@@ -13,7 +13,7 @@ import numpy as np
 
 from server.geometry.primitives import TriangleMesh, build
 from server.geometry.tangents import vertex_tangents
-from server.lru import LRU, release
+from server.lru import LRU
 
 
 @dataclass
@@ -63,7 +63,13 @@ class MeshCache:
 
     def __init__(self, ctx: moderngl.Context, assets=None, capacity: int = 16) -> None:
         self.ctx, self.assets = ctx, assets
-        self._meshes: LRU[GpuMesh] = LRU(capacity, release)
+        self.on_evict = None  # called with a mesh's key before its buffers are released
+        self._meshes: LRU[GpuMesh] = LRU(capacity, self._evict)
+
+    def _evict(self, key, mesh: GpuMesh) -> None:
+        if self.on_evict is not None:
+            self.on_evict(key)
+        mesh.release()
 
     def get(self, mesh_spec, flat: bool, uv: bool = False, tangents: bool = False) -> tuple[tuple, GpuMesh]:
         key = (mesh_spec.model_dump_json(), flat, uv, tangents)

@@ -67,6 +67,7 @@ class Renderer:
         self.programs = ProgramCache(self.ctx)
         self.programs.on_evict = self._forget_program
         self.meshes = MeshCache(self.ctx, assets)
+        self.meshes.on_evict = self._forget_mesh
         self.textures = TextureCache(self.ctx)
         # Filter across cube faces (the lecture's GL_TEXTURE_CUBE_MAP_SEAMLESS).
         self.ctx.enable_direct(GL_TEXTURE_CUBE_MAP_SEAMLESS)
@@ -88,6 +89,11 @@ class Renderer:
 
     def _forget_program(self, key) -> None:
         for stale in [k for k in self._vaos if k[0] == key]:
+            self._vaos.pop(stale).release()
+
+    def _forget_mesh(self, mesh_key) -> None:
+        """A mesh evicted from the mesh cache takes its vertex arrays with it."""
+        for stale in [k for k in self._vaos if k[1] == mesh_key]:
             self._vaos.pop(stale).release()
 
     def _bind_textures(self, scene: Scene, key: FeatureKey, program) -> None:
@@ -130,11 +136,7 @@ class Renderer:
             content = [(buf, fmt, name) for name, (buf, fmt) in gpu_mesh.buffers.items() if name in program]
             return self.ctx.vertex_array(program, content, index_buffer=gpu_mesh.index_buffer, index_element_size=4)
 
-        vao = self._vaos.get_or_make((key, mesh_key), make)
-        # A mesh evicted from the mesh cache takes its vertex arrays with it.
-        for stale in [k for k in self._vaos if k[1] not in self.meshes]:
-            self._vaos.pop(stale).release()
-        return vao
+        return self._vaos.get_or_make((key, mesh_key), make)
 
     def _targets_for(self, width: int, height: int, samples: int) -> _Targets:
         return self._targets.get_or_make((width, height, samples), lambda: _Targets(self.ctx, width, height, samples))
