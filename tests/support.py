@@ -39,3 +39,16 @@ def interior(reference_mask: np.ndarray, coverage: np.ndarray | None = None, mar
     if coverage is not None:
         m &= coverage >= 0.999
     return erode(m, margin)
+
+
+def wait_for_job(client, url: str, timeout: float = 60, poll: float = 0.05) -> dict:
+    """Poll GET ``url`` (a /v1/jobs/{id}) until the job is done or failed."""
+    import time
+
+    t0 = time.monotonic()
+    while time.monotonic() - t0 < timeout:
+        job = client.get(url).json()
+        if job["status"] in ("done", "failed"):
+            return job
+        time.sleep(poll)
+    raise AssertionError(f"job {url} did not finish in {timeout} s")

@@ -18,7 +18,7 @@ from PIL import Image
 from server.app import create_app
 from server.assets.store import AssetStore
 from server.config import Settings
-from server.encode import decode_png, encode_png
+from server.encode import decode_png
 from server.geometry.primitives import icosphere
 
 # The default scene's sphere has 20,480 triangles: the face limit sits just above it.

@@ -5,9 +5,7 @@ from __future__ import annotations
 
 import base64
 import json
-import time
 
-import numpy as np
 import pytest
 from fastapi.testclient import TestClient
 
@@ -16,6 +14,7 @@ from server.config import Settings
 from server.encode import decode_png
 from server.jobs import JobStore
 from tests.grading_corpus import CASES, STANDARD_SCENES, source
+from tests.support import wait_for_job
 
 
 @pytest.fixture(scope="module")
@@ -119,22 +118,13 @@ def test_compare(api):
     assert api.post("/v1/compare", json={"a": {"width": 32}, "b": {"width": 64}}).status_code == 422
 
 
-def _wait(api, url, timeout=60):
-    t0 = time.monotonic()
-    while time.monotonic() - t0 < timeout:
-        job = api.get(url).json()
-        if job["status"] in ("done", "failed"):
-            return job
-        time.sleep(0.05)
-    raise AssertionError("job did not finish")
-
 
 def test_async_grade_job(api):
     body = {"submission": {"shader": {"fragment": source("correct.frag")}}, "reference": {"lighting": "blinn_phong"},
             "scenes": STANDARD_SCENES, "async": True}
     r = api.post("/v1/grade", json=body)
     assert r.status_code == 202
-    job = _wait(api, r.json()["url"])
+    job = wait_for_job(api, r.json()["url"])
     assert job["status"] == "done" and job["done"] == job["total"] == len(STANDARD_SCENES)
     sync = grade(api, **{k: v for k, v in body.items() if k != "async"})
     assert job["result"] == sync  # the same grade, computed by the runner
@@ -151,7 +141,7 @@ def test_a_job_interrupted_by_a_restart_is_requeued_and_finishes(tmp_path):
     store.close()
     assert json.loads(json.dumps(JobStore(paths["jobs_db"]).get(job_id)))["status"] == "running"
     with TestClient(create_app(Settings(workers=1, **paths))) as restarted:
-        job = _wait(restarted, f"/v1/jobs/{job_id}")
+        job = wait_for_job(restarted, f"/v1/jobs/{job_id}")
     assert job["status"] == "done" and job["attempts"] == 2 and job["result"]["score"] == 0.0
 
 

@@ -11,8 +11,6 @@ import threading
 import time
 import zipfile
 
-import httpx2 as httpx
-import numpy as np
 import pytest
 from fastapi.testclient import TestClient
 from prometheus_client.parser import text_string_to_metric_families

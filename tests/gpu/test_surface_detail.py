@@ -9,7 +9,6 @@ import numpy as np
 import pytest
 
 from server.assets import builtin
-from server.assets.bump import encode_normals
 from server.reference import reference_image
 from server.scene.parse import parse_scene
 from tests.support import errors_255, interior
@@ -151,8 +150,6 @@ def test_mirrored_uvs_keep_the_bumps_right(renderer, assets):
     """Handedness: a plane whose u runs right-to-left, with the normal map mirrored to
     match (texels flipped, x tilt negated), is the same surface and must render the same.
     Its tangents have w = −1; a shader ignoring w would flip the bumps' x tilt."""
-    import io
-
     import trimesh
 
     from server.assets.ingest import read_mesh

@@ -11,7 +11,6 @@ import subprocess
 import sys
 import time
 import zipfile
-from pathlib import Path
 
 import pytest
 from fastapi.testclient import TestClient
@@ -20,6 +19,7 @@ from server.app import create_app
 from server.config import Settings
 from tests.grading_corpus import CASES, STANDARD_SCENES
 from tests.live import ROOT, free_port
+from tests.support import wait_for_job
 
 REDIS = shutil.which("redis-server") or "/usr/bin/redis-server"
 
@@ -59,22 +59,13 @@ def env(redis_url, tmp_path_factory):
         w.wait(10)
 
 
-def _wait(client, url, timeout=120):
-    t0 = time.monotonic()
-    while time.monotonic() - t0 < timeout:
-        job = client.get(url).json()
-        if job["status"] in ("done", "failed"):
-            return job
-        time.sleep(0.1)
-    raise AssertionError("the queue job did not finish")
-
 
 def test_async_grade_goes_through_the_queue(env):
     submission, reference, _ = CASES["specular not gated"]
     body = {"submission": submission, "reference": reference, "scenes": STANDARD_SCENES}
     r = env.post("/v1/grade", json=dict(body, **{"async": True}))
     assert r.status_code == 202
-    job = _wait(env, r.json()["url"])
+    job = wait_for_job(env, r.json()["url"], timeout=120)
     assert job["status"] == "done" and job["done"] == job["total"] == len(STANDARD_SCENES)
     # The queue worker's grade is the service's: same verdicts and the same numbers.
     sync = env.post("/v1/grade", json=body).json()
