@@ -72,5 +72,9 @@ async def render(request: Request, renderer: RenderDep, settings: SettingsDep, a
         "X-Shadeplay-Cache": "hit" if out.cache_hit else "miss",
         "X-Shadeplay-Samples": str(out.meta["samples"]),
         "X-Shadeplay-Program": "compiled" if out.meta["compiled"] and not out.cache_hit else "cached",
+        "X-Shadeplay-Pixels-Per-Triangle": str(out.meta["pixels_per_triangle"]),
     }
+    if out.meta["warnings"]:
+        # One line per warning; HTTP's own Warning header is deprecated (RFC 9111).
+        headers["X-Shadeplay-Warning"] = " | ".join(out.meta["warnings"])
     return Response(out.png, media_type="image/png", headers=headers)

@@ -64,6 +64,15 @@ def perspective(fov_y_deg: float, aspect: float, near: float, far: float) -> np.
     return m
 
 
+def perspective_reversed_z(fov_y_deg: float, aspect: float, near: float, far: float) -> np.ndarray:
+    """gluPerspective's x and y, with depth = A + B/w in [0, 1]: 1 at the near plane, 0 at
+    the far one (for glClipControl's GL_ZERO_TO_ONE), w = −z_eye."""
+    m = perspective(fov_y_deg, aspect, near, far)
+    m[2, 2] = near / (far - near)
+    m[2, 3] = far * near / (far - near)
+    return m
+
+
 def normal_matrix(m4: np.ndarray) -> np.ndarray:
     """The inverse transpose of the upper 3×3: what keeps normals perpendicular to surfaces."""
     return np.linalg.inv(m4[:3, :3]).T

@@ -14,6 +14,7 @@ import moderngl
 import numpy as np
 
 from server.gpu.context import create_context, gl_info
+from server.gpu.depth import FloatDepthFramebuffer, reversed_z_clip
 from server.gpu.meshes import MeshCache
 from server.gpu.textures import TextureCache
 from server.gpu.uniforms import scene_uniforms, write_uniforms
@@ -21,39 +22,67 @@ from server.lru import LRU, release
 from server.scene.schema import Scene
 from server.shading.cache import ProgramCache
 from server.shading.features import FeatureKey, OutlineKey, SkyboxKey
+from server.shading.glossy import prefilter_lod
 
 GL_TEXTURE_CUBE_MAP_SEAMLESS = 0x884F
 # Texture units, one per sampler a program may have; only the scene's own are bound.
 TOON_LUT_UNIT, DIFFUSE_UNIT, NORMAL_UNIT, ENVIRONMENT_UNIT = 0, 1, 2, 3
+# Render-target formats by quality.precision (moderngl dtypes).
+TARGET_DTYPES = {"rgba8": "f1", "rgba16f": "f2", "rgba32f": "f4"}
+# The lecture: under about this many pixels per triangle the mesh is too complex for the view.
+MIN_PIXELS_PER_TRIANGLE = 5.0
 
 
 @dataclass
 class RenderResult:
     pixels: np.ndarray  # (H, W, 3) uint8, row 0 at the top
     coverage: np.ndarray  # (H, W) float in [0, 1]: how much of each pixel the mesh covers
+    # (H, W, 3) float32 in [0, 1] before 8-bit rounding, for a float target or supersampling.
+    linear: np.ndarray | None = None
     timings_ms: dict[str, float] = field(default_factory=dict)
     compiled: bool = False
     key: FeatureKey | None = None
     samples: int = 0
     face_count: int = 0
+    # Covered pixels (coverage summed) per triangle of the mesh, and the warnings a user
+    # should see (too many triangles for the view).
+    pixels_per_triangle: float = 0.0
+    warnings: list[str] = field(default_factory=list)
+
+    def channels(self, bits: int) -> np.ndarray:
+        """The image at 8 or 16 bits per channel: round((2^bits − 1) · c)."""
+        if bits == 8:
+            return self.pixels
+        source = self.linear if self.linear is not None else self.pixels / 255.0
+        return np.round(np.clip(source, 0.0, 1.0) * 65535.0).astype(np.uint16)
 
 
 class _Targets:
-    """A colour + depth target of one size and sample count, with its resolve target."""
+    """A colour + depth target of one size, sample count, colour format and depth format,
+    with its resolve target."""
 
-    def __init__(self, ctx: moderngl.Context, width: int, height: int, samples: int) -> None:
+    def __init__(self, ctx: moderngl.Context, width: int, height: int, samples: int, dtype: str, float_depth: bool) -> None:
         size = (width, height)
-        self.color = ctx.renderbuffer(size, components=4, samples=samples)
-        self.depth = ctx.depth_renderbuffer(size, samples=samples)
-        self.fbo = ctx.framebuffer(color_attachments=[self.color], depth_attachment=self.depth)
+        self.color = ctx.renderbuffer(size, components=4, samples=samples, dtype=dtype)
+        self.depth = self._float_depth = None
+        if float_depth:
+            self._float_depth = FloatDepthFramebuffer(ctx, self.color, width, height, samples)
+            self.fbo = self._float_depth.fbo
+        else:
+            self.depth = ctx.depth_renderbuffer(size, samples=samples)
+            self.fbo = ctx.framebuffer(color_attachments=[self.color], depth_attachment=self.depth)
         self.resolved = None
         if samples:
-            self.resolved_color = ctx.renderbuffer(size, components=4)
+            self.resolved_color = ctx.renderbuffer(size, components=4, dtype=dtype)
             self.resolved = ctx.framebuffer(color_attachments=[self.resolved_color])
 
     def release(self) -> None:
-        for obj in (self.fbo, self.color, self.depth):
-            obj.release()
+        if self._float_depth is not None:
+            self._float_depth.release()  # its framebuffer is ours, not moderngl's
+        else:
+            self.fbo.release()
+            self.depth.release()
+        self.color.release()
         if self.resolved is not None:
             self.resolved.release()
             self.resolved_color.release()
@@ -138,8 +167,12 @@ class Renderer:
 
         return self._vaos.get_or_make((key, mesh_key), make)
 
-    def _targets_for(self, width: int, height: int, samples: int) -> _Targets:
-        return self._targets.get_or_make((width, height, samples), lambda: _Targets(self.ctx, width, height, samples))
+    def _targets_for(self, width: int, height: int, samples: int, precision: str, float_depth: bool) -> _Targets:
+        dtype = TARGET_DTYPES[precision]
+        return self._targets.get_or_make(
+            (width, height, samples, dtype, float_depth),
+            lambda: _Targets(self.ctx, width, height, samples, dtype, float_depth),
+        )
 
     def render(self, scene: Scene) -> RenderResult:
         # Make this context current: a process may hold several (the tests do), and GL
@@ -174,37 +207,51 @@ class Renderer:
 
         # llvmpipe offers 4 samples at most; a request for more gets the most there is.
         samples = min(scene.msaa, self.info["max_samples"])
-        targets = self._targets_for(scene.width, scene.height, samples)
+        q = scene.quality
+        ss = q.supersample
+        width, height = scene.width * ss, scene.height * ss
+        reversed_z = q.depth == "reversed_float"
+        if key.environment == "prefiltered":
+            face = self.textures.cubemap(self.assets, scene.environment.cubemap).width
+            write_uniforms(program, {"u_env_lod": prefilter_lod(scene.environment.reflect.roughness, face)})
+        if outline is not None and ss > 1:
+            # The outline's width is in output pixels: s of them in the supersampled target.
+            uniforms = dict(uniforms, u_viewport=(width, height), u_outline_width_px=scene.cel.outline.width_px * ss)
+        targets = self._targets_for(width, height, samples, q.precision, reversed_z)
         targets.fbo.use()
-        ctx.viewport = (0, 0, scene.width, scene.height)
+        ctx.viewport = (0, 0, width, height)
         ctx.enable_only(moderngl.DEPTH_TEST)
         r, g, b = (min(c, 1.0) for c in scene.background)
-        targets.fbo.clear(r, g, b, 0.0, depth=1.0)
-        if outline is not None:
-            # The inverted hull first: back faces only, pushed out; the lit mesh then covers
-            # all of it but the rim beyond the silhouette.
-            hull_key, hull_mesh = self.meshes.get(scene.mesh, flat=False)
-            write_uniforms(outline, uniforms)
-            ctx.enable(moderngl.CULL_FACE)
-            # A mirroring model matrix (negative determinant) turns the winding around.
-            mirrored = np.linalg.det(np.asarray(uniforms["u_model"])[:3, :3]) < 0
-            ctx.front_face = "cw" if mirrored else "ccw"
-            ctx.cull_face = "front"
-            self._vertex_array(OutlineKey(), outline, hull_key, hull_mesh).render(
-                moderngl.TRIANGLES, vertices=hull_mesh.vertex_count
-            )
-            ctx.disable(moderngl.CULL_FACE)
-        vao.render(moderngl.TRIANGLES, vertices=gpu_mesh.vertex_count)
-        if skybox is not None:
-            # After the mesh, where the depth buffer still holds the far plane.
-            write_uniforms(skybox, uniforms)
-            self.textures.cubemap(self.assets, scene.environment.cubemap).use(location=ENVIRONMENT_UNIT)
-            skybox["u_environment"].value = ENVIRONMENT_UNIT  # the skybox always samples it
-            ctx.depth_func = "<="
-            if self._skybox_vao is None:
-                self._skybox_vao = ctx.vertex_array(skybox, [])
-            self._skybox_vao.render(moderngl.TRIANGLES, vertices=3)
-            ctx.depth_func = "<"
+        # Reversed Z: the far plane is depth 0, and nearer means greater.
+        far_depth, nearer, nearer_or_equal = (0.0, ">", ">=") if reversed_z else (1.0, "<", "<=")
+        targets.fbo.clear(r, g, b, 0.0, depth=far_depth)
+        ctx.depth_func = nearer
+        with reversed_z_clip() if reversed_z else _nothing():
+            if outline is not None:
+                # The inverted hull first: back faces only, pushed out; the lit mesh then covers
+                # all of it but the rim beyond the silhouette.
+                hull_key, hull_mesh = self.meshes.get(scene.mesh, flat=False)
+                write_uniforms(outline, uniforms)
+                ctx.enable(moderngl.CULL_FACE)
+                # A mirroring model matrix (negative determinant) turns the winding around.
+                mirrored = np.linalg.det(np.asarray(uniforms["u_model"])[:3, :3]) < 0
+                ctx.front_face = "cw" if mirrored else "ccw"
+                ctx.cull_face = "front"
+                self._vertex_array(OutlineKey(), outline, hull_key, hull_mesh).render(
+                    moderngl.TRIANGLES, vertices=hull_mesh.vertex_count
+                )
+                ctx.disable(moderngl.CULL_FACE)
+            vao.render(moderngl.TRIANGLES, vertices=gpu_mesh.vertex_count)
+            if skybox is not None:
+                # After the mesh, where the depth buffer still holds the far plane.
+                write_uniforms(skybox, uniforms)
+                self.textures.cubemap(self.assets, scene.environment.cubemap).use(location=ENVIRONMENT_UNIT)
+                skybox["u_environment"].value = ENVIRONMENT_UNIT  # the skybox always samples it
+                ctx.depth_func = nearer_or_equal
+                if self._skybox_vao is None:
+                    self._skybox_vao = ctx.vertex_array(skybox, [])
+                self._skybox_vao.render(moderngl.TRIANGLES, vertices=3)
+        ctx.depth_func = "<"
         if targets.resolved is not None:
             ctx.copy_framebuffer(targets.resolved, targets.fbo)
         ctx.finish()
@@ -212,16 +259,58 @@ class Renderer:
         timings["draw"] = (t2 - t1) * 1e3
 
         source = targets.resolved if targets.resolved is not None else targets.fbo
-        raw = source.read(components=4, alignment=1)
-        rgba = np.frombuffer(raw, dtype=np.uint8).reshape(scene.height, scene.width, 4)[::-1]
+        linear = None
+        if q.precision == "rgba8":
+            raw = source.read(components=4, alignment=1)
+            rgba = np.frombuffer(raw, dtype=np.uint8).reshape(height, width, 4)[::-1]
+            if ss > 1:
+                linear = _box_average(rgba.astype(np.float32) / 255.0, ss)
+        else:
+            raw = source.read(components=4, alignment=1, dtype="f4")
+            linear = _box_average(np.frombuffer(raw, dtype=np.float32).reshape(height, width, 4)[::-1], ss)
+        if linear is not None:
+            # The shaders clamp, but blending of MSAA samples and the background may not.
+            linear = np.clip(linear, 0.0, 1.0)
+            pixels = np.round(linear[..., :3] * 255.0).astype(np.uint8)
+            coverage = linear[..., 3].astype(np.float64)
+            linear = np.ascontiguousarray(linear[..., :3])
+        else:
+            pixels = np.ascontiguousarray(rgba[..., :3])
+            coverage = rgba[..., 3].astype(np.float64) / 255.0
         t3 = time.perf_counter()
         timings["readback"] = (t3 - t2) * 1e3
+        ppt = float(coverage.sum()) / max(gpu_mesh.face_count, 1)
+        warnings = []
+        if ppt < MIN_PIXELS_PER_TRIANGLE:
+            warnings.append(
+                f"{ppt:.2f} pixels per triangle, under {MIN_PIXELS_PER_TRIANGLE:g}: the mesh is more "
+                "complex than this view can show (fewer triangles would look the same)"
+            )
         return RenderResult(
-            pixels=np.ascontiguousarray(rgba[..., :3]),
-            coverage=rgba[..., 3].astype(np.float64) / 255.0,
+            pixels=pixels,
+            coverage=coverage,
+            linear=linear,
             timings_ms=timings,
             compiled=compiled,
             key=key,
             samples=samples,
             face_count=gpu_mesh.face_count,
+            pixels_per_triangle=ppt,
+            warnings=warnings,
         )
+
+
+class _nothing:
+    def __enter__(self) -> None:
+        pass
+
+    def __exit__(self, *exc) -> None:
+        pass
+
+
+def _box_average(image: np.ndarray, s: int) -> np.ndarray:
+    """Average s×s blocks: the supersampled target down to the output size."""
+    if s == 1:
+        return image
+    h, w, c = image.shape
+    return image.reshape(h // s, s, w // s, s, c).mean(axis=(1, 3), dtype=np.float64).astype(np.float32)

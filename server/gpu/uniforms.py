@@ -11,8 +11,9 @@ import math
 
 import numpy as np
 
-from server.geometry.transforms import look_at, model_matrix, normal_matrix, perspective
+from server.geometry.transforms import look_at, model_matrix, normal_matrix, perspective, perspective_reversed_z
 from server.scene.schema import DirectionalLight, PointLight, Scene, SpotLight
+from server.shading.glossy import lobe_exponent
 
 
 # Filament's floor for perceptual roughness at float32 ("highp"): alpha = 0.045² keeps
@@ -44,6 +45,13 @@ def pbr_material(material) -> dict[str, object]:
     }
 
 
+def unit_scaled(m: np.ndarray) -> np.ndarray:
+    """m divided by its largest entry.  The shaders renormalise every normal, so a scalar
+    factor changes nothing but keeps float32 normals of a 1e-9 or 1e9 model far from
+    underflow and overflow (docs/numerics.md)."""
+    return m / np.max(np.abs(m))
+
+
 def _unit(v) -> np.ndarray:
     v = np.asarray(v, dtype=np.float64)
     return v / np.linalg.norm(v)
@@ -54,7 +62,8 @@ def scene_uniforms(scene: Scene) -> dict[str, object]:
     cam = scene.camera
     model = model_matrix(scene.model)
     view = look_at(cam.eye, cam.target, cam.up)
-    proj = perspective(cam.fov_y_deg, scene.width / scene.height, cam.near, cam.far)
+    projection = perspective_reversed_z if scene.quality.depth == "reversed_float" else perspective
+    proj = projection(cam.fov_y_deg, scene.width / scene.height, cam.near, cam.far)
 
     if scene.space == "eye":
         to_lighting = view
@@ -73,7 +82,7 @@ def scene_uniforms(scene: Scene) -> dict[str, object]:
 
     u: dict[str, object] = {
         "u_model": model_to_lighting,
-        "u_normal_matrix": normal_matrix(model_to_lighting),
+        "u_normal_matrix": unit_scaled(normal_matrix(model_to_lighting)),
         "u_lighting_to_clip": lighting_to_clip,
         "u_eye": np.asarray(cam.eye, dtype=np.float64),
         "u_material.ambient": scene.material.ambient,
@@ -101,9 +110,13 @@ def scene_uniforms(scene: Scene) -> dict[str, object]:
     if env is not None:
         u["u_lighting_to_world"] = np.linalg.inv(to_lighting)[:3, :3]
         u["u_inverse_view_projection"] = np.linalg.inv(proj @ view)
+        # Where the skybox's triangle sits: the far plane's NDC depth.
+        u["u_far_ndc_z"] = 0.0 if scene.quality.depth == "reversed_float" else 1.0
         if env.reflect is not None:
             u["u_reflect_tint"] = env.reflect.tint
             u["u_reflect_strength"] = env.reflect.strength
+            u["u_env_lobe_exponent"] = lobe_exponent(env.reflect.roughness)
+            u["u_env_samples"] = scene.quality.environment_samples
 
     if scene.shader is not None:
         # A student's shader reads the classic material and loops over the light counts.

@@ -12,6 +12,7 @@ import re
 from typing import Annotated, Literal, Union
 
 from pydantic import (
+    AfterValidator,
     AllowInfNan,
     Discriminator,
     Tag,
@@ -26,8 +27,20 @@ from pydantic import (
 
 from server.scene.presets import MATERIAL_PRESETS
 
-# Strict numbers: JSON true/false and "1.5" are not numbers here.
-FiniteFloat = Annotated[float, AllowInfNan(False), StrictMode()]
+# Strict numbers: JSON true/false and "1.5" are not numbers here.  Every number is within
+# ±1e9: the GPU computes in float32, where d² and sums of lights must stay far below its
+# largest value, 3.4e38 (docs/numerics.md).
+MAX_MAGNITUDE = 1e9
+
+
+def _within_magnitude(v: float) -> float:
+    if abs(v) > MAX_MAGNITUDE:
+        raise ValueError(f"{v:g} is beyond ±{MAX_MAGNITUDE:g}, the largest magnitude a scene may hold (float32 on the GPU)")
+    return v
+
+
+# A validator, not Field(ge, le): the fields' own bounds (le=90, ...) must still apply.
+FiniteFloat = Annotated[float, AllowInfNan(False), StrictMode(), AfterValidator(_within_magnitude)]
 NonNegative = Annotated[FiniteFloat, Field(ge=0)]
 Int = Annotated[int, StrictMode()]
 Unit = Annotated[FiniteFloat, Field(ge=0, le=1)]
@@ -136,6 +149,10 @@ Mesh = Annotated[
 # --- model, camera --------------------------------------------------------------
 
 
+# Below it, squared lengths of float32 positions fall out of float32's normal range.
+MIN_SCALE = 1e-9
+
+
 class Model(Strict):
     translate: Vec3 = (0.0, 0.0, 0.0)
     rotate_deg: Vec3 = Field((0.0, 0.0, 0.0), description="[rx, ry, rz]; M = T·Rz·Ry·Rx·S")
@@ -146,6 +163,8 @@ class Model(Strict):
     def _invertible(cls, v: Vec3) -> Vec3:
         if any(c == 0.0 for c in v):
             raise ValueError("no scale component may be 0: the model matrix would be singular")
+        if any(abs(c) < MIN_SCALE for c in v):
+            raise ValueError(f"a scale component's magnitude must be at least {MIN_SCALE:g}: float32 positions lose their length below it")
         return v
 
 
@@ -322,10 +341,14 @@ class Cel(Strict):
 
 
 class Reflect(Strict):
-    """Mirror reflection of the environment: mix(lit, tint ⊙ env(reflect(−V, N)), strength)."""
+    """Reflection of the environment: mix(lit, tint ⊙ env_r(reflect(−V, N)), strength), where
+    env_r is the environment seen through a glossy lobe of the given roughness (0: a mirror)."""
 
     tint: Color = (1.0, 1.0, 1.0)
     strength: Unit = 1.0
+    roughness: Unit = Field(
+        0.0, description="0 is a mirror; above it, a Phong lobe of exponent 2/r⁴ − 2 around the mirror direction"
+    )
 
 
 class Environment(Strict):
@@ -370,11 +393,41 @@ class Shader(Strict):
         return self
 
 
+# --- quality knobs ---------------------------------------------------------------
+
+
+class Quality(Strict):
+    """What a render spends to be accurate (docs/tradeoff.md).  MSAA (`msaa`), shading
+    frequency (`shading`) and tessellation (`mesh.subdivisions`, ...) have their own fields."""
+
+    supersample: Int = Field(1, ge=1, le=4, description="render at s× width and height, then average s×s blocks")
+    precision: Literal["rgba8", "rgba16f", "rgba32f"] = Field("rgba8", description="the render target's format")
+    png_bits: Literal[8, 16] = Field(8, description="bits per channel of the PNG; 16 needs a float target")
+    depth: Literal["unorm24", "reversed_float"] = Field(
+        "unorm24", description="the depth buffer: 24-bit fixed point, or 32-bit float with reversed Z"
+    )
+    environment: Literal["prefiltered", "monte_carlo"] = Field(
+        "prefiltered", description="glossy reflection: a mipmap level of the cubemap, or importance sampling its lobe"
+    )
+    environment_samples: Int = Field(64, ge=1, le=4096, description="samples per fragment for monte_carlo")
+
+    @field_validator("png_bits")
+    @classmethod
+    def _sixteen_bits_need_float(cls, v: int, info: ValidationInfo) -> int:
+        if v == 16 and info.data.get("precision") == "rgba8":
+            raise ValueError('png_bits 16 needs precision "rgba16f" or "rgba32f": an rgba8 target holds 8 bits')
+        return v
+
+
 # --- the scene -----------------------------------------------------------------
 
 CLASSIC_MODELS = ("lambert", "phong", "blinn_phong")
 # Models with physical units: point and spot lights fall off with the inverse square.
 PHYSICAL_MODELS = ("normalized_phong", "normalized_blinn_phong", "ggx")
+
+
+# A supersampled target may hold this many times the configured pixel limit.
+SUPERSAMPLE_PIXEL_FACTOR = 4
 
 
 def _default_lights() -> list:
@@ -399,6 +452,7 @@ class Scene(Strict):
     cel: Cel | None = Field(None, description='settings of lighting "cel" (defaults: the lecture\'s)')
     environment: Environment | None = None
     shader: Shader | None = Field(None, description="student GLSL replacing a built-in stage")
+    quality: Quality = Quality()
 
     # The configured limits come in through the validation context (server.scene.parse).
     @field_validator("width", "height")
@@ -426,6 +480,20 @@ class Scene(Strict):
         limits = (info.context or {}).get("limits")
         if limits is not None and v.face_count > limits.max_mesh_faces:
             raise ValueError(f"the mesh has {v.face_count} triangles, over the limit of {limits.max_mesh_faces}")
+        return v
+
+    @field_validator("quality")
+    @classmethod
+    def _supersampled_within_limit(cls, v: Quality, info: ValidationInfo):
+        limits = (info.context or {}).get("limits")
+        width, height = info.data.get("width"), info.data.get("height")
+        if limits is not None and width is not None and height is not None and v.supersample > 1:
+            rendered = width * height * v.supersample**2
+            if rendered > SUPERSAMPLE_PIXEL_FACTOR * limits.max_pixels:
+                raise ValueError(
+                    f"supersample {v.supersample} renders {rendered} pixels, over the limit of "
+                    f"{SUPERSAMPLE_PIXEL_FACTOR * limits.max_pixels} ({SUPERSAMPLE_PIXEL_FACTOR} × max pixels)"
+                )
         return v
 
     @field_validator("cel")

@@ -31,11 +31,12 @@ class FeatureKey:
     cel_gradient: bool = False
     outline: bool = False
     # Surface detail: UVs (any texture), a diffuse map, a normal map ("tangent" also for
-    # bump maps, "object", or ""), mirror reflection of the environment, and a skybox pass.
+    # bump maps, "object", or ""), reflection of the environment ("mirror", glossy by a
+    # "prefiltered" mip level or by "monte_carlo" sampling, or ""), and a skybox pass.
     uv: bool = False
     diffuse_map: bool = False
     normal_map: str = ""
-    environment: bool = False
+    environment: str = ""
     skybox: bool = False
     # A student's own source for a stage (None: the built-in one).
     custom_vertex: str | None = None
@@ -59,7 +60,7 @@ class FeatureKey:
             uv=bool(m.diffuse_map or m.normal_map or m.bump_map),
             diffuse_map=m.diffuse_map is not None,
             normal_map=m.normal_map.space if m.normal_map else ("tangent" if m.bump_map else ""),
-            environment=env is not None and env.reflect is not None,
+            environment=_environment_mode(scene),
             skybox=env is not None and env.skybox,
             custom_vertex=scene.shader.vertex if scene.shader else None,
             custom_fragment=scene.shader.fragment if scene.shader else None,
@@ -91,9 +92,10 @@ class FeatureKey:
         ]
         if self.cel_gradient:
             out.append(("CEL_GRADIENT", None))
-        for flag, name in ((self.diffuse_map, "USE_DIFFUSE_MAP"), (self.environment, "USE_ENVIRONMENT")):
-            if flag:
-                out.append((name, None))
+        if self.diffuse_map:
+            out.append(("USE_DIFFUSE_MAP", None))
+        if self.environment:
+            out.append((f"USE_ENVIRONMENT_{self.environment.upper()}", None))
         if self.normal_map:
             out.append((f"USE_NORMAL_MAP_{self.normal_map.upper()}", None))
         for name, count in (
@@ -121,8 +123,14 @@ class FeatureKey:
             return f"normal_map_{self.normal_map}" + ("_pars" if name.endswith("_pars") else "")
         if name in ("diffuse_map_pars", "diffuse_map_fragment"):
             return name if self.diffuse_map else None
-        if name in ("environment_pars", "environment_fragment"):
+        if name == "environment_pars":
             return name if self.environment else None
+        if name == "environment_fragment":
+            if not self.environment:
+                return None
+            return "environment_mirror" if self.environment == "mirror" else "environment_glossy"
+        if name == "environment_mode_pars":
+            return f"environment_{self.environment}_pars" if self.environment in ("prefiltered", "monte_carlo") else None
         if name == "view":
             return f"view_{self.space}"
         if name == "reflection":
@@ -142,6 +150,15 @@ class FeatureKey:
             if name in (f"light_{kind}", f"light_{kind}_pars"):
                 return name if count else None
         return name
+
+
+def _environment_mode(scene: Scene) -> str:
+    env = scene.environment
+    if env is None or env.reflect is None:
+        return ""
+    if env.reflect.roughness == 0.0:
+        return "mirror"  # a mirror needs no lobe, whatever the quality block says
+    return scene.quality.environment
 
 
 class _FixedProgram:

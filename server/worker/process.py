@@ -69,7 +69,7 @@ def worker_main(conn: Connection, config: dict | None = None) -> None:
             scene = Scene.model_validate(message[1])
             result = renderer.render(scene)
             t = time.perf_counter()
-            png = encode_png(result.pixels)
+            png = encode_png(result.channels(scene.quality.png_bits))
             timings = dict(result.timings_ms, encode=(time.perf_counter() - t) * 1e3)
             meta = {
                 "timings_ms": timings,
@@ -77,6 +77,8 @@ def worker_main(conn: Connection, config: dict | None = None) -> None:
                 "key": result.key.to_dict(),
                 "samples": result.samples,
                 "faces": result.face_count,
+                "pixels_per_triangle": round(result.pixels_per_triangle, 3),
+                "warnings": result.warnings,
                 "programs_compiled": renderer.programs.compiles,
                 "program_hits": renderer.programs.hits,
             }

@@ -108,9 +108,11 @@ def test_every_chunk_is_used_by_some_key():
         {"diffuse_map": "builtin:checker", "normal_map": {"texture": "builtin:bricks-normal"}},
         {"normal_map": {"texture": "builtin:bricks-normal", "space": "object"}},
     ):
-        env = {"cubemap": "builtin:sky", "reflect": {"strength": 0.5}}
-        for stage in _sources(material=material, environment=env):
-            used.update(stage.sources)
+        for mode in ("prefiltered", "monte_carlo"):
+            for roughness in (0.0, 0.3):
+                env = {"cubemap": "builtin:sky", "reflect": {"strength": 0.5, "roughness": roughness}}
+                for stage in _sources(material=material, environment=env, quality={"environment": mode}):
+                    used.update(stage.sources)
     on_disk = {f"chunks/{p.name}" for p in (shader_dir() / "chunks").glob("*.glsl")}
     assert on_disk <= used, on_disk - used
 
@@ -157,3 +159,12 @@ def test_surface_detail_only_when_asked_for():
     assert "samplerCube" not in f.source  # a skybox alone: its own program, the mesh's has none
     v, f = _sources(environment={"cubemap": "builtin:sky", "reflect": {}})
     assert "uniform samplerCube u_environment" in f.source and "a_uv" not in v.source
+    assert "environment_glossy" not in f.source  # a mirror has no lobe code
+
+
+@pytest.mark.parametrize("mode", ["prefiltered", "monte_carlo"])
+def test_glossy_reflection_holds_only_its_own_path(mode):
+    other = {"prefiltered": "u_env_samples", "monte_carlo": "u_env_lod"}[mode]
+    own = {"prefiltered": "u_env_lod", "monte_carlo": "u_env_samples"}[mode]
+    _, f = _sources(environment={"cubemap": "builtin:sky", "reflect": {"roughness": 0.4}}, quality={"environment": mode})
+    assert own in f.source and other not in f.source
