@@ -55,4 +55,15 @@ REJECTIONS = [
     ("roughness over 1", {"lighting": "ggx", "material": {"roughness": 1.5}}, ["material", "roughness"]),
     ("negative metallic", {"material": {"metallic": -0.1}}, ["material", "metallic"]),
     ("unknown lighting", {"lighting": "oren_nayar"}, ["lighting"]),
+    # Numbers the GPU's float32 cannot carry through d² (docs/numerics.md).
+    ("position beyond 1e9", {"lights": [{"type": "point", "position": [0, 2e9, 0]}]}, ["lights", 0, "position", 1]),
+    ("light colour beyond 1e9", {"lights": [{"type": "point", "diffuse": [1e300, 1, 1]}]}, ["lights", 0, "diffuse", 0]),
+    ("shininess beyond 1e9", {"material": {"shininess": 1e10}}, ["material", "shininess"]),
+    ("scale below 1e-9", {"model": {"scale": [1, 1e-10, 1]}}, ["model", "scale"]),
+    ("16-bit PNG from an 8-bit target", {"quality": {"png_bits": 16}}, ["quality", "png_bits"]),
+    ("supersample over 4", {"quality": {"supersample": 5}}, ["quality", "supersample"]),
+    ("supersampled pixels over the limit", {"width": 4096, "height": 4096, "quality": {"supersample": 3}}, ["quality"]),
+    ("unknown precision", {"quality": {"precision": "rgb10"}}, ["quality", "precision"]),
+    ("environment samples over 1024", {"quality": {"environment_samples": 2048}}, ["quality", "environment_samples"]),
+    ("reflection roughness over 1", {"environment": {"cubemap": "builtin:sky", "reflect": {"roughness": 2}}}, ["environment", "reflect", "roughness"]),
 ]

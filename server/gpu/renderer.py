@@ -212,7 +212,7 @@ class Renderer:
         width, height = scene.width * ss, scene.height * ss
         reversed_z = q.depth == "reversed_float"
         if key.environment == "prefiltered":
-            face = self.textures.cubemap(self.assets, scene.environment.cubemap).width
+            face = self.textures.cubemap(self.assets, scene.environment.cubemap).size[0]
             write_uniforms(program, {"u_env_lod": prefilter_lod(scene.environment.reflect.roughness, face)})
         if outline is not None and ss > 1:
             # The outline's width is in output pixels: s of them in the supersampled target.

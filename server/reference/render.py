@@ -11,6 +11,10 @@ from server.reference.camera import primary_rays
 from server.reference.lighting import shade
 from server.reference.raycast import sphere_hits, triangle_hits
 from server.reference.transform import linear_part, normals_to_world, to_world
+from server.shading.glossy import lobe_exponent
+
+# The glossy lobe's quadrature: 48² stratified directions per point (docs/tradeoff.md).
+GLOSSY_STRATA = 48
 
 
 @dataclass
@@ -67,14 +71,47 @@ def _surface_detail(scene, obj, normals, textures):
     return albedo, normals
 
 
-def _environment(scene, color, world, normals, environments):
+def lobe_directions(exponent: float, strata: int = GLOSSY_STRATA) -> tuple[np.ndarray, np.ndarray]:
+    """A stratified quadrature of the lobe (s+1)/(2π)·cos^s θ: (strata², 3) directions around
+    +z, each carrying the same weight, by the lobe's inverse CDF at the strata's centres."""
+    u = (np.arange(strata) + 0.5) / strata
+    u1, u2 = np.meshgrid(u, u, indexing="ij")
+    cos_t = u1.ravel() ** (1.0 / (exponent + 1.0))
+    sin_t = np.sqrt(np.maximum(1.0 - cos_t * cos_t, 0.0))
+    phi = 2.0 * np.pi * u2.ravel()
+    return np.stack([sin_t * np.cos(phi), sin_t * np.sin(phi), cos_t], axis=-1), np.full(cos_t.shape, 1.0 / cos_t.size)
+
+
+def glossy_environment(radiance, r: np.ndarray, exponent: float, strata: int = GLOSSY_STRATA) -> np.ndarray:
+    """∫ lobe(ω; r) · env(ω) dω for unit directions r (N, 3), in float64."""
+    local, weight = lobe_directions(exponent, strata)
+    helper = np.where(np.abs(r[:, 2:3]) < 0.999, [[0.0, 0.0, 1.0]], [[1.0, 0.0, 0.0]])
+    t = _unit(np.cross(helper, r))
+    b = np.cross(r, t)
+    out = np.empty(r.shape)
+    for start in range(0, len(r), 256):  # bounded memory: 256 points × strata² directions
+        sl = slice(start, start + 256)
+        w = t[sl, None] * local[None, :, 0:1] + b[sl, None] * local[None, :, 1:2] + r[sl, None] * local[None, :, 2:3]
+        out[sl] = np.einsum("k,nkc->nc", weight, radiance(w))
+    return out
+
+
+def _environment(scene, color, world, normals, environments, hit=None):
     env = scene.environment
     if env is None or env.reflect is None:
         return color
     eye = np.asarray(scene.camera.eye, dtype=np.float64)
     incident = _unit(world - eye)
     r = incident - 2.0 * np.sum(normals * incident, axis=-1, keepdims=True) * normals
-    mirrored = np.asarray(env.reflect.tint) * environments[env.cubemap](r)
+    radiance = environments[env.cubemap]
+    if env.reflect.roughness > 0.0:
+        # Only where the ray hits: each point costs strata² lookups.
+        where = np.ones(r.shape[:-1], bool) if hit is None else hit
+        seen = np.zeros(r.shape)
+        seen[where] = glossy_environment(radiance, _unit(r[where]), lobe_exponent(env.reflect.roughness))
+    else:
+        seen = radiance(r)
+    mirrored = np.asarray(env.reflect.tint) * seen
     return np.clip(color + env.reflect.strength * (mirrored - color), 0.0, 1.0)
 
 
@@ -86,7 +123,7 @@ def _analytic(scene, normal_rule: str, textures=None, environments=None) -> Refe
     normals = normals_to_world(scene.model, obj, normal_rule)
     albedo, normals = _surface_detail(scene, obj, normals, textures or {})
     color = shade(scene, world, normals, albedo)
-    color = _environment(scene, color, world, normals, environments or {})
+    color = _environment(scene, color, world, normals, environments or {}, hit)
     bg = np.minimum(np.asarray(scene.background, dtype=np.float64), 1.0)
     return ReferenceImage(np.where(hit[..., None], color, bg), hit, points=world, normals=normals)
 

@@ -409,7 +409,7 @@ class Quality(Strict):
     environment: Literal["prefiltered", "monte_carlo"] = Field(
         "prefiltered", description="glossy reflection: a mipmap level of the cubemap, or importance sampling its lobe"
     )
-    environment_samples: Int = Field(64, ge=1, le=4096, description="samples per fragment for monte_carlo")
+    environment_samples: Int = Field(64, ge=1, le=1024, description="samples per fragment for monte_carlo")
 
     @field_validator("png_bits")
     @classmethod
