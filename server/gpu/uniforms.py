@@ -143,6 +143,7 @@ def scene_uniforms(scene: Scene) -> dict[str, object]:
         if isinstance(light, SpotLight):
             u[f"{name}.direction"] = direction(light.direction)
             u[f"{name}.cos_cutoff"] = math.cos(math.radians(light.cutoff_deg))
+            u[f"{name}.sin_cutoff"] = math.sin(math.radians(light.cutoff_deg))
             u[f"{name}.exponent"] = light.exponent
     return u
 

@@ -21,7 +21,8 @@ def dot(a: np.ndarray, b: np.ndarray) -> np.ndarray:
 def half_vector(l: np.ndarray, v: np.ndarray, n: np.ndarray) -> np.ndarray:
     h = l + v
     length = np.linalg.norm(h, axis=-1, keepdims=True)
-    return np.where(length > 0, h / np.where(length > 0, length, 1.0), n)
+    # L = −V: no half vector; −N stands in, as in the shaders (docs/numerics.md).
+    return np.where(length > 0, h / np.where(length > 0, length, 1.0), -n)
 
 
 def phong_lobe(n, l, v, shininess: float) -> np.ndarray:

@@ -42,8 +42,8 @@ def specular(lighting: str, n: np.ndarray, l: np.ndarray, v: np.ndarray, shinine
     elif lighting == "blinn_phong":
         h = l + v
         length = np.linalg.norm(h, axis=-1, keepdims=True)
-        # L = −V leaves no half vector; N stands in (as the shaders do).
-        h = np.where(length > 0, h / np.where(length > 0, length, 1.0), n)
+        # L = −V leaves no half vector; −N stands in (as the shaders do): no highlight.
+        h = np.where(length > 0, h / np.where(length > 0, length, 1.0), -n)
         base = np.maximum(_dot(n, h), 0.0)
     else:
         raise ValueError(f"no reference for lighting {lighting!r}")

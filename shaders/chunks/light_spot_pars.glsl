@@ -3,6 +3,7 @@ struct SpotLight {
     vec3 position;
     vec3 direction;     // the cone axis D, unit length (CPU)
     float cos_cutoff;   // cos(cutoff_deg), computed on the CPU in float64
+    float sin_cutoff;   // sin(cutoff_deg), likewise
     float exponent;
     vec3 attenuation;   // (c1, c2, c3)
     vec3 ambient;
@@ -13,5 +14,10 @@ uniform SpotLight u_spot[NUM_SPOT_LIGHTS];
 
 float spot_factor(SpotLight s, vec3 L) {
     float cos_angle = dot(-L, s.direction);
-    return cos_angle >= s.cos_cutoff ? pow_safe(max(cos_angle, 0.0), s.exponent) : 0.0;
+    // Narrow cones are tested by the sine: float32's cos(0.01 deg) is exactly 1, which would
+    // shrink the cone to a line; the sine keeps its relative precision (docs/numerics.md).
+    bool inside = s.sin_cutoff < 0.7071
+        ? cos_angle > 0.0 && length(cross(-L, s.direction)) <= s.sin_cutoff
+        : cos_angle >= s.cos_cutoff;
+    return inside ? pow_safe(max(cos_angle, 0.0), s.exponent) : 0.0;
 }

@@ -25,7 +25,7 @@ vec3 reflect_direct(vec3 N, vec3 L, vec3 V, vec3 albedo, vec3 light_diffuse, vec
     if (n_dot_l <= 0.0) return vec3(0.0);
     // Interpolated normals can face slightly away from the eye at the silhouette.
     float n_dot_v = max(dot(N, V), 1e-4);
-    vec3 H = normalize_or(L + V, N);
+    vec3 H = normalize_or(L + V, -N);  // L = -V: no half vector, -N stands in (docs/numerics.md)
     float n_dot_h = clamp(dot(N, H), 0.0, 1.0);
     float v_dot_h = clamp(dot(V, H), 0.0, 1.0);
     // albedo is the base colour: metals tint f0 with it, dielectrics scatter it diffusely.

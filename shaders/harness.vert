@@ -1,0 +1,6 @@
+// The GLSL unit-test harness (server/shading/harness.py): one screen-covering triangle,
+// so that each pixel of the float target is one test case.
+void main() {
+    vec2 corners[3] = vec2[3](vec2(-1.0, -1.0), vec2(3.0, -1.0), vec2(-1.0, 3.0));
+    gl_Position = vec4(corners[gl_VertexID], 0.0, 1.0);
+}
