@@ -1,5 +1,6 @@
 """python -m server [serve] [--host H] [--port P] [--workers N] · python -m server schema
-· python -m server worker (a Redis/RQ queue worker, with SHADEPLAY_REDIS_URL)"""
+· python -m server worker (a Redis/RQ queue worker, with SHADEPLAY_REDIS_URL)
+· python -m server tradeoff scene.json [--repeats N] [--knobs JSON] [--json]"""
 
 from __future__ import annotations
 
@@ -10,7 +11,11 @@ import sys
 
 def main(argv: list[str] | None = None) -> int:
     argv = list(sys.argv[1:] if argv is None else argv)
-    command = argv.pop(0) if argv and argv[0] in ("serve", "schema", "worker") else "serve"
+    command = argv.pop(0) if argv and argv[0] in ("serve", "schema", "worker", "tradeoff") else "serve"
+    if command == "tradeoff":
+        from server.quality.cli import tradeoff_main
+
+        return tradeoff_main(argv)
     if command == "schema":
         from server.api.meta import scene_json_schema
 

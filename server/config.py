@@ -23,6 +23,8 @@ class Settings(BaseSettings):
     workers: int = Field(default_factory=lambda: os.cpu_count() or 1, ge=1, le=64)
     # A render still running after this is killed together with its process.
     render_timeout_s: float = Field(10.0, gt=0)
+    # A /v1/tradeoff sweep (many renders and a float64 reference) gets this long instead.
+    tradeoff_timeout_s: float = Field(300.0, gt=0)
     # Jobs waiting for a free render process; one more is answered 503 with Retry-After.
     max_queue: int = Field(64, ge=0)
 

@@ -82,6 +82,16 @@ def compare(reference: np.ndarray, test: np.ndarray, tolerance: int = 2) -> Comp
     )
 
 
+def flip_mean(reference: np.ndarray, test: np.ndarray) -> float:
+    """Mean FLIP alone (no heatmap, no other metrics), for sweeps of many images."""
+    import flip_evaluator
+
+    _, mean, _ = flip_evaluator.evaluate(
+        np.ascontiguousarray(reference / 255.0, dtype=np.float32), np.ascontiguousarray(test / 255.0, dtype=np.float32), "LDR"
+    )
+    return float(mean)
+
+
 def _ssim(ref: np.ndarray, tst: np.ndarray, structural_similarity) -> float:
     """scikit-image's SSIM with its 7×7 window, narrowed (odd) for images under 7 pixels;
     under 3 pixels a side, the SSIM formula over the whole image (one window)."""

@@ -138,7 +138,8 @@ class WorkerPool:
     def _retry_after_s(self) -> int:
         return max(1, math.ceil((self.waiting + 1) / self.size * self._job_s))
 
-    async def _call(self, message: tuple) -> tuple[tuple, float]:
+    async def _call(self, message: tuple, timeout_s: float | None = None) -> tuple[tuple, float]:
+        timeout_s = timeout_s or self.render_timeout_s
         if self._idle is None or self._closing:
             raise ShadeplayError("not_ready", "the service is starting or stopping", status=503, headers={"Retry-After": "1"})
         if self._idle.empty() and self.waiting >= self.max_queue:
@@ -165,14 +166,14 @@ class WorkerPool:
             self.metrics.queue_depth.set(self.waiting)
         t1 = time.perf_counter()
         try:
-            reply = await loop.run_in_executor(self._executor, worker.call, message, self.render_timeout_s)
+            reply = await loop.run_in_executor(self._executor, worker.call, message, timeout_s)
         except TimeoutError:
-            log.warning("render process %d ran past %.1f s: killing it", worker.index, self.render_timeout_s)
+            log.warning("render process %d ran past %.1f s: killing it", worker.index, timeout_s)
             self._replace(worker, "timeout")
+            setting = "SHADEPLAY_RENDER_TIMEOUT_S" if timeout_s == self.render_timeout_s else "SHADEPLAY_TRADEOFF_TIMEOUT_S"
             raise ShadeplayError(
                 "render_timeout",
-                f"the render took longer than the limit of {self.render_timeout_s:g} s "
-                "(SHADEPLAY_RENDER_TIMEOUT_S) and was stopped",
+                f"the render took longer than the limit of {timeout_s:g} s ({setting}) and was stopped",
                 status=504,
             ) from None
         except (EOFError, OSError):
@@ -188,6 +189,16 @@ class WorkerPool:
         if reply[0] == "ok":
             self.rendered += 1
             return RenderOutput(reply[1], reply[2], queue_ms)
+        _, etype, message, *extra = reply
+        if etype == "internal_error":
+            raise RenderFailed(message)
+        raise ShadeplayError(etype, message, errors=extra[0] if extra else None)
+
+    async def tradeoff(self, plan: dict, timeout_s: float) -> dict:
+        """A whole sweep on one render process, so that its times compare."""
+        reply, _ = await self._call(("tradeoff", plan), timeout_s)
+        if reply[0] == "ok":
+            return reply[1]
         _, etype, message, *extra = reply
         if etype == "internal_error":
             raise RenderFailed(message)

@@ -25,6 +25,15 @@ def _rss_bytes() -> int | None:
         return None
 
 
+def _tradeoff(renderer, plan: dict, assets) -> dict:
+    from server.quality.tradeoff import measure
+    from server.scene.parse import canonical
+    from server.scene.schema import Scene
+
+    # The web process checked the plan against its limits and assets; here it is only rebuilt.
+    return measure(renderer, plan, lambda d, prefix=(): canonical(Scene.model_validate(d)))
+
+
 def worker_main(conn: Connection, config: dict | None = None) -> None:
     # Imported here so that the web process, which imports this module to spawn it,
     # never loads the GL stack.
@@ -54,6 +63,15 @@ def worker_main(conn: Connection, config: dict | None = None) -> None:
             return
         if kind == "info":
             conn.send(("info", dict(renderer.info, resources=renderer.resources(), rss_bytes=_rss_bytes())))
+            continue
+        if kind == "tradeoff":
+            try:
+                conn.send(("ok", _tradeoff(renderer, message[1], assets)))
+            except ShadeplayError as exc:
+                conn.send(("error", exc.type, exc.message, exc.errors))
+            except Exception:
+                log.error("tradeoff failed:\n%s", traceback.format_exc())
+                conn.send(("error", "internal_error", "the render process failed; see the service log"))
             continue
         if kind != "render":
             conn.send(("error", "internal_error", f"unknown job {kind!r}"))

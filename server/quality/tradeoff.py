@@ -1,0 +1,185 @@
+"""The speed–accuracy trade of one scene, measured (docs/tradeoff.md).
+
+A sweep renders the scene at every combination of the knobs' values, each ``repeats``
+times on one renderer (one render process), and compares each with the float64 reference:
+the scene's analytic sphere, each pixel the average over 4×4 points of its area, so that
+antialiasing counts.  Time is the median of the repeats' render time (draw + readback +
+PNG encode, as a render request spends it, without the queue).  The Pareto frontier is
+the settings no other setting beats on both time and RMSE.
+"""
+
+from __future__ import annotations
+
+import itertools
+import statistics
+import time
+from typing import Any
+
+import numpy as np
+
+from server.encode import encode_png
+from server.errors import ShadeplayError
+
+# Each knob: the scene fields it sets.  "tessellation" is the sphere's subdivisions.
+KNOBS = ("msaa", "supersample", "tessellation", "shading", "precision", "environment")
+DEFAULT_KNOBS: dict[str, list] = {
+    "msaa": [0, 4],
+    "supersample": [1, 2],
+    "tessellation": [1, 3, 5],
+    "shading": ["flat", "gouraud", "phong"],
+    "precision": ["rgba8", "rgba32f"],
+}
+# Glossy reflection's choices: a mip lookup, or Monte Carlo with N samples.
+DEFAULT_ENVIRONMENT = ["prefiltered", 16, 64, 256]
+MAX_POINTS = 96
+MAX_REPEATS = 9
+AREA_SAMPLES = 4  # the reference's points per pixel along each axis
+
+
+def _bad(message: str, loc: list) -> ShadeplayError:
+    return ShadeplayError("validation_error", f"{'.'.join(str(p) for p in loc)}: {message}", loc=loc)
+
+
+def check_request(body: Any, parse) -> dict:
+    """{"scene": {...}, "knobs": {...}?, "repeats": 3?} -> a checked plan (422 otherwise).
+    ``parse`` validates a scene dict (server.scene.parse.parse_scene with the limits)."""
+    if not isinstance(body, dict):
+        raise _bad("a tradeoff request is a JSON object", [])
+    unknown = set(body) - {"scene", "knobs", "repeats"}
+    if unknown:
+        raise _bad(f"unknown field {sorted(unknown)[0]!r}", [sorted(unknown)[0]])
+    scene_dict = body.get("scene", {})
+    scene = parse(scene_dict, ("scene",))
+    if getattr(scene.mesh, "primitive", None) != "sphere" or scene.shader is not None:
+        raise _bad("the trade is measured against the analytic float64 sphere: give a sphere mesh and no shader", ["scene", "mesh"])
+    if scene.material.diffuse_map or scene.material.normal_map or scene.material.bump_map:
+        raise _bad("textured scenes have no analytic reference here; leave the maps out", ["scene", "material"])
+    env = scene.environment
+    if env is not None and env.cubemap != "builtin:sky":
+        raise _bad("the reference knows the environment builtin:sky only (as a function)", ["scene", "environment", "cubemap"])
+    repeats = body.get("repeats", 3)
+    if not isinstance(repeats, int) or isinstance(repeats, bool) or not 1 <= repeats <= MAX_REPEATS:
+        raise _bad(f"repeats must be an integer from 1 to {MAX_REPEATS}", ["repeats"])
+    knobs = body.get("knobs")
+    glossy = env is not None and env.reflect is not None and env.reflect.roughness > 0
+    if knobs is None:
+        knobs = dict(DEFAULT_KNOBS)
+        if glossy:
+            knobs["environment"] = DEFAULT_ENVIRONMENT
+    if not isinstance(knobs, dict):
+        raise _bad("knobs is an object of knob -> list of values", ["knobs"])
+    for name, values in knobs.items():
+        if name not in KNOBS:
+            raise _bad(f"unknown knob {name!r}; known: {', '.join(KNOBS)}", ["knobs", name])
+        if not isinstance(values, list) or not values or len(values) > 16:
+            raise _bad("a knob takes a list of 1 to 16 values", ["knobs", name])
+    count = 1
+    for values in knobs.values():
+        count *= len(values)
+    if count > MAX_POINTS:
+        raise _bad(f"the knobs make {count} settings, over the limit of {MAX_POINTS}", ["knobs"])
+    points = []
+    for combo in itertools.product(*knobs.values()):
+        settings = dict(zip(knobs.keys(), combo))
+        patched = apply(scene_dict, settings)
+        loc = ["knobs"]
+        try:
+            parse(patched, ("knobs",))
+        except ShadeplayError as exc:
+            raise _bad(f"the setting {settings} gives an invalid scene: {exc.message}", loc) from None
+        points.append({"settings": settings, "scene": patched})
+    return {"scene": scene_dict, "points": points, "repeats": repeats}
+
+
+def apply(scene_dict: dict, settings: dict) -> dict:
+    """The scene with a setting's knobs written into its fields."""
+    out = {k: (dict(v) if isinstance(v, dict) else v) for k, v in scene_dict.items()}
+    quality = dict(out.get("quality", {}))
+    for name, value in settings.items():
+        if name == "msaa":
+            out["msaa"] = value
+        elif name == "shading":
+            out["shading"] = value
+        elif name == "tessellation":
+            out["mesh"] = {"primitive": "sphere", "subdivisions": value}
+        elif name == "supersample":
+            quality["supersample"] = value
+        elif name == "precision":
+            quality["precision"] = value
+        elif name == "environment":
+            if value == "prefiltered":
+                quality["environment"] = "prefiltered"
+            else:
+                quality.update(environment="monte_carlo", environment_samples=int(value))
+    if quality:
+        out["quality"] = quality
+    return out
+
+
+def reference(scene) -> np.ndarray:
+    """The float64 truth: the analytic sphere, averaged over AREA_SAMPLES² points per pixel."""
+    from server.assets import builtin
+    from server.reference import reference_image
+
+    k = AREA_SAMPLES
+    big = scene.model_copy(update={"width": scene.width * k, "height": scene.height * k})
+    envs = {"builtin:sky": builtin.sky_radiance}
+    color = reference_image(big, environments=envs).color
+    return color.reshape(scene.height, k, scene.width, k, 3).mean(axis=(1, 3))
+
+
+def pareto(points: list[dict], x: str = "time_ms", y: str = "rmse") -> list[int]:
+    """Indices of the points no other point beats on both x and y (ties kept), by x."""
+    order = sorted(range(len(points)), key=lambda i: (points[i][x], points[i][y]))
+    frontier, best = [], float("inf")
+    for i in order:
+        if points[i][y] < best:
+            frontier.append(i)
+            best = points[i][y]
+    return frontier
+
+
+def measure(renderer, plan: dict, parse) -> dict:
+    """Run a checked plan on ``renderer``: the JSON answer of /v1/tradeoff."""
+    from server.quality.metrics import flip_mean
+
+    t0 = time.perf_counter()
+    base = parse(plan["scene"], ("scene",))
+    truth = reference(base)
+    truth_8 = np.round(truth * 255.0).astype(np.uint8)
+    reference_s = time.perf_counter() - t0
+    out = []
+    for point in plan["points"]:
+        scene = parse(point["scene"], ("knobs",))
+        renderer.render(scene)  # warm: compile, upload; not timed
+        times = []
+        for _ in range(plan["repeats"]):
+            t = time.perf_counter()
+            result = renderer.render(scene)
+            encode_png(result.channels(scene.quality.png_bits))
+            times.append((time.perf_counter() - t) * 1e3)
+        image = result.linear if result.linear is not None else result.pixels / 255.0
+        d = np.abs(image.astype(np.float64) - truth) * 255.0
+        out.append({
+            "settings": point["settings"],
+            "scene": point["scene"],
+            "time_ms": round(statistics.median(times), 3),
+            "times_ms": [round(t, 3) for t in times],
+            "rmse": round(float(np.sqrt(np.mean(d * d))), 4),
+            "max_abs": round(float(d.max()), 3),
+            "flip": round(flip_mean(truth_8, result.pixels), 6),
+            "pixels_per_triangle": round(result.pixels_per_triangle, 3),
+        })
+    frontier = pareto(out)
+    for i, p in enumerate(out):
+        p["pareto"] = i in frontier
+    return {
+        "units": {"time_ms": "median ms over repeats (draw, readback, encode)", "rmse": "1/255", "max_abs": "1/255",
+                  "flip": "mean FLIP of the 8-bit image vs the rounded reference"},
+        "reference": {"kind": "analytic sphere, float64", "samples_per_pixel": AREA_SAMPLES**2,
+                      "seconds": round(reference_s, 3)},
+        "repeats": plan["repeats"],
+        "renderer": renderer.info.get("renderer"),
+        "points": out,
+        "frontier": frontier,
+    }

@@ -1,0 +1,80 @@
+"""POST /v1/tradeoff and python -m server tradeoff: the sweep, its errors and its frontier."""
+
+from __future__ import annotations
+
+import json
+import subprocess
+import sys
+
+import pytest
+
+from server.quality.tradeoff import pareto
+
+SMALL = {"width": 64, "height": 64}
+
+
+def test_pareto_keeps_exactly_the_undominated():
+    pts = [{"time_ms": t, "rmse": e} for t, e in [(1, 9), (2, 5), (3, 6), (4, 1), (5, 1), (0.5, 20), (2, 4)]]
+    frontier = pareto(pts)
+    assert frontier == [5, 0, 6, 3]
+    for i, p in enumerate(pts):
+        dominated = any(q["time_ms"] <= p["time_ms"] and q["rmse"] <= p["rmse"] and q != p for q in pts)
+        assert (i in frontier) == (not dominated)
+
+
+def test_tradeoff_sweep_measures_error_that_falls_with_quality(client):
+    r = client.post("/v1/tradeoff", json={"scene": SMALL, "repeats": 2,
+                                          "knobs": {"msaa": [0, 4], "tessellation": [1, 5]}})
+    assert r.status_code == 200, r.text
+    out = r.json()
+    pts = {(p["settings"]["msaa"], p["settings"]["tessellation"]): p for p in out["points"]}
+    assert len(pts) == 4 and out["repeats"] == 2
+    for p in out["points"]:
+        assert len(p["times_ms"]) == 2 and p["time_ms"] > 0
+        assert 0 <= p["rmse"] <= p["max_abs"] and 0 <= p["flip"] <= 1
+        assert p["scene"]["msaa"] == p["settings"]["msaa"]
+    # More triangles and more samples each lower the error (measured at 64², default
+    # light: RMSE 1/255 ≈ 15 → 2.7 from subdivisions 1 → 5, and MSAA lowers it further).
+    for msaa in (0, 4):
+        assert pts[msaa, 5]["rmse"] < 0.5 * pts[msaa, 1]["rmse"]
+    assert pts[4, 5]["rmse"] < pts[0, 5]["rmse"]
+    assert pts[1 - 1, 1]["pixels_per_triangle"] > pts[0, 5]["pixels_per_triangle"]
+    # The frontier is the undominated set.
+    frontier = set(out["frontier"])
+    for i, p in enumerate(out["points"]):
+        dominated = any(q["time_ms"] <= p["time_ms"] and q["rmse"] < p["rmse"] for q in out["points"])
+        assert p["pareto"] == (i in frontier)
+        if i in frontier:
+            assert not dominated
+
+
+@pytest.mark.parametrize("body, loc", [
+    ({"scene": {"mesh": {"primitive": "cube"}}}, ["scene", "mesh"]),
+    ({"scene": {"width": 0}}, ["scene", "width"]),
+    ({"scene": SMALL, "knobs": {"gamma": [1, 2]}}, ["knobs", "gamma"]),
+    ({"scene": SMALL, "knobs": {"msaa": []}}, ["knobs", "msaa"]),
+    ({"scene": SMALL, "knobs": {"msaa": [0, 2, 4], "tessellation": [0, 1, 2, 3, 4, 5, 6, 7], "shading": ["flat", "gouraud", "phong"], "precision": ["rgba8", "rgba16f"]}}, ["knobs"]),
+    ({"scene": SMALL, "knobs": {"tessellation": [9]}}, ["knobs"]),
+    ({"scene": SMALL, "repeats": 0}, ["repeats"]),
+    ({"scene": SMALL, "extra": 1}, ["extra"]),
+])
+def test_tradeoff_rejects_with_the_field(client, body, loc):
+    r = client.post("/v1/tradeoff", json=body)
+    assert r.status_code == 422, r.text
+    assert r.json()["loc"][: len(loc)] == loc, r.json()
+
+
+def test_tradeoff_command_prints_the_table(tmp_path):
+    scene = tmp_path / "scene.json"
+    scene.write_text(json.dumps(SMALL))
+    out = subprocess.run(
+        [sys.executable, "-m", "server", "tradeoff", str(scene), "--repeats", "1", "--knobs", '{"shading": ["flat", "phong"]}'],
+        capture_output=True, text=True, timeout=300, check=True,
+    ).stdout
+    lines = out.strip().splitlines()
+    assert lines[1].split()[:2] == ["shading", "time"] and len(lines) == 4
+    rows = {l.split()[0]: l.split() for l in lines[2:]}
+    assert float(rows["flat"][2]) > float(rows["phong"][2])  # RMSE: flat is worse
+    js = subprocess.run([sys.executable, "-m", "server", "tradeoff", str(scene), "--repeats", "1", "--json",
+                         "--knobs", '{"msaa": [0]}'], capture_output=True, text=True, timeout=300, check=True).stdout
+    assert json.loads(js)["points"][0]["settings"] == {"msaa": 0}
