@@ -2,6 +2,7 @@
 import { ApiError, getJson, postJson, parseServerTiming, uploadAsset } from "./api.js";
 import { DEFAULT_SCENE, SceneForm } from "./form.js";
 import { orbit, zoom } from "./camera.js";
+import { plotTradeoff } from "./plots.js";
 
 const $ = (id) => document.getElementById(id);
 const image = $("image");
@@ -160,6 +161,43 @@ function showMetrics(data, prefix) {
   $(`${prefix}-over`).textContent = s.over_tolerance_pct.toFixed(2);
 }
 
+// --- speed against accuracy: /v1/tradeoff, plotted; a click applies a point ---------
+
+let trade = null;
+
+async function measureTradeoff() {
+  const size = Number($("tradeoff-size").value);
+  const sweep = cleaned(scene);
+  sweep.width = sweep.height = size;
+  delete sweep.shader;
+  $("tradeoff-status").textContent = "measuring…";
+  try {
+    const data = await (await postJson("/v1/tradeoff", { scene: sweep, repeats: 3 })).json();
+    trade = { data, at: plotTradeoff($("tradeoff-plot"), data.points, data.frontier) };
+    $("tradeoff-status").textContent = `${data.points.length} settings, ${data.frontier.length} on the frontier`;
+    window.__playground.tradeoff = { count: data.points.length, at: trade.at, frontier: data.frontier, points: data.points };
+  } catch (e) {
+    $("tradeoff-status").textContent = "";
+    errorBox.textContent = e.message;
+  }
+}
+
+function pickTradeoff(event) {
+  if (!trade) return;
+  const r = event.target.getBoundingClientRect();
+  const x = (event.clientX - r.left) * (event.target.width / r.width), y = (event.clientY - r.top) * (event.target.height / r.height);
+  let best = -1, dist = 12 * 12;
+  trade.at.forEach(([px, py], i) => { const d = (px - x) ** 2 + (py - y) ** 2; if (d < dist) { dist = d; best = i; } });
+  if (best < 0) return;
+  const p = trade.data.points[best];
+  plotTradeoff($("tradeoff-plot"), trade.data.points, trade.data.frontier, best);
+  $("tradeoff-picked").textContent = `${JSON.stringify(p.settings)}: ${p.time_ms.toFixed(2)} ms, RMSE ${p.rmse.toFixed(3)}/255, max ${p.max_abs.toFixed(1)}, FLIP ${p.flip.toFixed(4)}`;
+  // Apply the setting's fields to the scene (its size stays the user's own).
+  for (const key of ["msaa", "shading", "mesh"]) if (key in p.scene) scene[key] = structuredClone(p.scene[key]);
+  scene.quality = Object.assign({}, scene.quality, p.scene.quality || {});
+  changed({ structural: true });
+}
+
 // --- show the work: the composed GLSL -------------------------------------------------
 
 async function showShader() {
@@ -272,6 +310,8 @@ $("compare").addEventListener("click", compareWithBuiltin);
 $("example").addEventListener("click", loadExample);
 $("compare-field").addEventListener("change", fillCompareChoices);
 $("compare-variants").addEventListener("click", compareVariants);
+$("tradeoff-run").addEventListener("click", measureTradeoff);
+$("tradeoff-plot").addEventListener("click", pickTradeoff);
 $("copy-json").addEventListener("click", () => navigator.clipboard && navigator.clipboard.writeText(sceneBox.value));
 for (const stage of stages) {
   $(stage).addEventListener("input", () => drawGutter(stage));

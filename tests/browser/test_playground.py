@@ -209,6 +209,31 @@ def test_compare_gouraud_and_phong_at_low_tessellation(page):
     assert page.get_attribute("#compare-heatmap", "src").startswith("data:image/png")
 
 
+def test_tradeoff_plot_and_applying_a_point(page):
+    """Measure the trade at 64², then click the most accurate frontier point: the scene takes
+    its settings (msaa, shading, tessellation, quality) and renders with them."""
+    page.select_option("#tradeoff-size", "64")
+    page.click("#tradeoff-run")
+    page.wait_for_function("() => window.__playground.tradeoff && window.__playground.tradeoff.count > 0", timeout=120_000)
+    t = page.evaluate("() => window.__playground.tradeoff")
+    assert t["count"] == 72 and len(t["frontier"]) >= 2
+    best = t["frontier"][-1]  # the frontier runs from fast to accurate
+    point = t["points"][best]
+    assert point["rmse"] == min(p["rmse"] for p in t["points"])
+    x, y = t["at"][best]
+    box = page.locator("#tradeoff-plot").bounding_box()
+    scale = box["width"] / 560
+    page.mouse.click(box["x"] + x * scale, box["y"] + y * scale)
+    settings = point["settings"]
+    wait_applied(page, f"s.msaa === {settings['msaa']} && s.shading === '{settings['shading']}' && "
+                       f"s.mesh.subdivisions === {settings['tessellation']} && s.quality && "
+                       f"s.quality.supersample === {settings['supersample']} && s.quality.precision === '{settings['precision']}'")
+    assert "RMSE" in page.inner_text("#tradeoff-picked")
+    # The plot is drawn: the canvas has ink where the picked point is.
+    ink = page.evaluate(f"() => Array.from(document.getElementById('tradeoff-plot').getContext('2d').getImageData({int(x)} - 2, {int(y)} - 2, 5, 5).data).some((v, i) => i % 4 === 3 && v > 0)")
+    assert ink
+
+
 def test_every_control_has_a_label(page):
     unlabelled = page.evaluate("""() => [...document.querySelectorAll('#controls input, #controls select')]
         .filter(e => !(e.id && document.querySelector(`label[for="${e.id}"]`)) && !e.getAttribute('aria-label'))
