@@ -29,9 +29,15 @@ DEFAULT_KNOBS: dict[str, list] = {
     "shading": ["flat", "gouraud", "phong"],
     "precision": ["rgba8", "rgba32f"],
 }
-# Glossy reflection's choices: a mip lookup, or Monte Carlo with N samples.
-DEFAULT_ENVIRONMENT = ["prefiltered", 16, 64, 256]
+# With a glossy environment: a mip lookup, or Monte Carlo with N samples, at fewer other
+# settings (each Monte Carlo render costs N lookups per pixel).
+DEFAULT_GLOSSY_KNOBS: dict[str, list] = {
+    "msaa": [0, 4], "tessellation": [3, 5], "environment": ["prefiltered", 16, 64, 256],
+}
 MAX_POINTS = 96
+# A sweep renders up to 96 × 10 times and the reference casts 16 rays a pixel: bounded.
+MAX_PIXELS = 256 * 256
+MAX_SWEEP_SAMPLES = 256
 MAX_REPEATS = 9
 AREA_SAMPLES = 4  # the reference's points per pixel along each axis
 
@@ -50,6 +56,8 @@ def check_request(body: Any, parse) -> dict:
         raise _bad(f"unknown field {sorted(unknown)[0]!r}", [sorted(unknown)[0]])
     scene_dict = body.get("scene", {})
     scene = parse(scene_dict, ("scene",))
+    if scene.width * scene.height > MAX_PIXELS:
+        raise _bad(f"a sweep renders at most {MAX_PIXELS} pixels (256²); this scene has {scene.width * scene.height}", ["scene", "width"])
     if getattr(scene.mesh, "primitive", None) != "sphere" or scene.shader is not None:
         raise _bad("the trade is measured against the analytic float64 sphere: give a sphere mesh and no shader", ["scene", "mesh"])
     if scene.material.diffuse_map or scene.material.normal_map or scene.material.bump_map:
@@ -63,9 +71,7 @@ def check_request(body: Any, parse) -> dict:
     knobs = body.get("knobs")
     glossy = env is not None and env.reflect is not None and env.reflect.roughness > 0
     if knobs is None:
-        knobs = dict(DEFAULT_KNOBS)
-        if glossy:
-            knobs["environment"] = DEFAULT_ENVIRONMENT
+        knobs = dict(DEFAULT_GLOSSY_KNOBS if glossy else DEFAULT_KNOBS)
     if not isinstance(knobs, dict):
         raise _bad("knobs is an object of knob -> list of values", ["knobs"])
     for name, values in knobs.items():
@@ -73,6 +79,8 @@ def check_request(body: Any, parse) -> dict:
             raise _bad(f"unknown knob {name!r}; known: {', '.join(KNOBS)}", ["knobs", name])
         if not isinstance(values, list) or not values or len(values) > 16:
             raise _bad("a knob takes a list of 1 to 16 values", ["knobs", name])
+        if name == "environment" and any(v != "prefiltered" and not (isinstance(v, int) and not isinstance(v, bool) and 1 <= v <= MAX_SWEEP_SAMPLES) for v in values):
+            raise _bad(f'environment values are "prefiltered" or a sample count from 1 to {MAX_SWEEP_SAMPLES}', ["knobs", name])
     count = 1
     for values in knobs.values():
         count *= len(values)

@@ -49,19 +49,29 @@ def test_tradeoff_sweep_measures_error_that_falls_with_quality(client):
 
 
 @pytest.mark.parametrize("body, loc", [
-    ({"scene": {"mesh": {"primitive": "cube"}}}, ["scene", "mesh"]),
+    ({"scene": dict(SMALL, mesh={"primitive": "cube"})}, ["scene", "mesh"]),
     ({"scene": {"width": 0}}, ["scene", "width"]),
     ({"scene": SMALL, "knobs": {"gamma": [1, 2]}}, ["knobs", "gamma"]),
     ({"scene": SMALL, "knobs": {"msaa": []}}, ["knobs", "msaa"]),
     ({"scene": SMALL, "knobs": {"msaa": [0, 2, 4], "tessellation": [0, 1, 2, 3, 4, 5, 6, 7], "shading": ["flat", "gouraud", "phong"], "precision": ["rgba8", "rgba16f"]}}, ["knobs"]),
     ({"scene": SMALL, "knobs": {"tessellation": [9]}}, ["knobs"]),
     ({"scene": SMALL, "repeats": 0}, ["repeats"]),
+    ({"scene": {"width": 512, "height": 256}}, ["scene", "width"]),
+    ({"scene": SMALL, "knobs": {"environment": [4096]}}, ["knobs", "environment"]),
     ({"scene": SMALL, "extra": 1}, ["extra"]),
 ])
 def test_tradeoff_rejects_with_the_field(client, body, loc):
     r = client.post("/v1/tradeoff", json=body)
     assert r.status_code == 422, r.text
     assert r.json()["loc"][: len(loc)] == loc, r.json()
+
+
+def test_glossy_scene_sweeps_the_environment_methods(client):
+    scene = dict(SMALL, lights=[], environment={"cubemap": "builtin:sky", "skybox": False, "reflect": {"roughness": 0.5}})
+    r = client.post("/v1/tradeoff", json={"scene": scene, "repeats": 1, "knobs": {"environment": ["prefiltered", 4, 64]}})
+    assert r.status_code == 200, r.text
+    rmse = {p["settings"]["environment"]: p["rmse"] for p in r.json()["points"]}
+    assert rmse[64] < rmse[4]  # Monte Carlo converges
 
 
 def test_tradeoff_command_prints_the_table(tmp_path):
