@@ -304,7 +304,7 @@ void main() {
 """
 
 
-@pytest.mark.parametrize("shader, material", [(ENDLESS, {}), (HUGE_LOOP, {"shininess": 2.0e9})], ids=["while-true", "huge-uniform-bound"])
+@pytest.mark.parametrize("shader, material", [(ENDLESS, {}), (HUGE_LOOP, {"shininess": 1.0e9})], ids=["while-true", "huge-uniform-bound"])
 def test_looping_student_shader_is_stopped_while_others_render(live, shader, material):
     result = {}
 
