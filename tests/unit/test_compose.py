@@ -45,7 +45,7 @@ def test_lighting_model_chunks_are_exclusive():
     for lighting, present, absent in [
         ("lambert", [], ["pow_safe(max(dot(R", "normalize_or(L + V"]),
         ("phong", ["vec3 R = 2.0 * n_dot_l * N - L"], ["normalize_or(L + V"]),
-        ("blinn_phong", ["normalize_or(L + V, N)"], ["vec3 R = 2.0"]),
+        ("blinn_phong", ["normalize_or(L + V, -N)"], ["vec3 R = 2.0"]),
     ]:
         _, frag = _sources(lighting=lighting)
         for text in present:
