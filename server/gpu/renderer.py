@@ -7,6 +7,7 @@ vertex arrays and framebuffers are kept for the next request.
 
 from __future__ import annotations
 
+import contextlib
 import time
 from dataclasses import dataclass, field
 
@@ -226,7 +227,7 @@ class Renderer:
         far_depth, nearer, nearer_or_equal = (0.0, ">", ">=") if reversed_z else (1.0, "<", "<=")
         targets.fbo.clear(r, g, b, 0.0, depth=far_depth)
         ctx.depth_func = nearer
-        with reversed_z_clip() if reversed_z else _nothing():
+        with reversed_z_clip() if reversed_z else contextlib.nullcontext():
             if outline is not None:
                 # The inverted hull first: back faces only, pushed out; the lit mesh then covers
                 # all of it but the rim beyond the silhouette.
@@ -298,14 +299,6 @@ class Renderer:
             pixels_per_triangle=ppt,
             warnings=warnings,
         )
-
-
-class _nothing:
-    def __enter__(self) -> None:
-        pass
-
-    def __exit__(self, *exc) -> None:
-        pass
 
 
 def _box_average(image: np.ndarray, s: int) -> np.ndarray:

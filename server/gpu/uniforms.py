@@ -45,6 +45,21 @@ def pbr_material(material) -> dict[str, object]:
     }
 
 
+def material_uniforms(lighting: str, material) -> dict[str, object]:
+    """u_material.* (and the normalised lobes' factor) for a lighting model; cel's material
+    is k_a alone, its colours come from the table."""
+    u: dict[str, object] = {"u_material.ambient": material.ambient}
+    if lighting == "ggx":
+        u.update({f"u_material.{k}": v for k, v in pbr_material(material).items()})
+    elif lighting != "cel":
+        u["u_material.diffuse"] = material.diffuse
+        u["u_material.specular"] = material.specular
+        u["u_material.shininess"] = material.shininess
+        if lighting.startswith("normalized_"):
+            u["u_specular_normalization"] = specular_normalization(lighting, material.shininess)
+    return u
+
+
 def unit_scaled(m: np.ndarray) -> np.ndarray:
     """m divided by its largest entry.  The shaders renormalise every normal, so a scalar
     factor changes nothing but keeps float32 normals of a 1e-9 or 1e9 model far from
@@ -85,22 +100,14 @@ def scene_uniforms(scene: Scene) -> dict[str, object]:
         "u_normal_matrix": unit_scaled(normal_matrix(model_to_lighting)),
         "u_lighting_to_clip": lighting_to_clip,
         "u_eye": np.asarray(cam.eye, dtype=np.float64),
-        "u_material.ambient": scene.material.ambient,
+        **material_uniforms(scene.lighting, scene.material),
     }
-    if scene.lighting == "ggx":
-        u.update({f"u_material.{k}": v for k, v in pbr_material(scene.material).items()})
-    elif scene.lighting == "cel":
+    if scene.lighting == "cel":
         u["u_toon_exponent"] = scene.cel.exponent
         if scene.cel.outline is not None:
             u["u_viewport"] = (scene.width, scene.height)
             u["u_outline_width_px"] = scene.cel.outline.width_px
             u["u_outline_color"] = scene.cel.outline.color
-    else:
-        u["u_material.diffuse"] = scene.material.diffuse
-        u["u_material.specular"] = scene.material.specular
-        u["u_material.shininess"] = scene.material.shininess
-        if scene.lighting.startswith("normalized_"):
-            u["u_specular_normalization"] = specular_normalization(scene.lighting, scene.material.shininess)
     m = scene.material
     if m.normal_map is not None:
         u["u_normal_strength"] = m.normal_map.strength

@@ -13,10 +13,11 @@ from dataclasses import dataclass
 import moderngl
 import numpy as np
 
-from server.gpu.uniforms import pbr_material, specular_normalization, write_uniforms
+from server.gpu.uniforms import material_uniforms, write_uniforms
 from server.shading.features import FeatureKey
 
 FUNCTIONS = ("reflect", "attenuation", "spot", "numerics")
+__all__ = ["Harness", "HarnessKey", "harness_key", "material_uniforms", "spot_uniforms"]
 
 
 @dataclass(frozen=True)
@@ -79,21 +80,6 @@ class Harness:
                 for obj in (vao, fbo, target, *textures):
                     obj.release()
         return out.reshape(-1, 4)[:cases].astype(np.float64)
-
-
-def material_uniforms(lighting: str, material) -> dict:
-    """u_material.* for a material, as scene_uniforms writes them."""
-    if lighting == "ggx":
-        return {f"u_material.{k}": v for k, v in pbr_material(material).items()}
-    u = {
-        "u_material.ambient": material.ambient,
-        "u_material.diffuse": material.diffuse,
-        "u_material.specular": material.specular,
-        "u_material.shininess": material.shininess,
-    }
-    if lighting.startswith("normalized_"):
-        u["u_specular_normalization"] = specular_normalization(lighting, material.shininess)
-    return u
 
 
 def spot_uniforms(direction, cutoff_deg: float, exponent: float) -> dict:
