@@ -24,6 +24,7 @@ from server.scene.schema import Scene
 from server.shading.cache import ProgramCache
 from server.shading.features import FeatureKey, OutlineKey, SkyboxKey
 from server.shading.glossy import prefilter_lod
+from server.shading.uber import UBER, uber_uniforms
 
 GL_TEXTURE_CUBE_MAP_SEAMLESS = 0x884F
 # Texture units, one per sampler a program may have; only the scene's own are bound.
@@ -90,8 +91,12 @@ class _Targets:
 
 
 class Renderer:
-    def __init__(self, ctx: moderngl.Context | None = None, assets=None) -> None:
+    def __init__(self, ctx: moderngl.Context | None = None, assets=None, uber: bool = False) -> None:
         self.ctx = ctx or create_context()
+        # uber: draw with the one all-features program instead of the scene's composed one,
+        # for the comparison in bench/uber.py (server/shading/uber.py); never in the service.
+        self.uber = uber
+        self._dummies: dict[str, moderngl.Texture | moderngl.TextureCube] = {}
         self.info = gl_info(self.ctx)
         self.assets = assets
         self.programs = ProgramCache(self.ctx)
@@ -130,11 +135,13 @@ class Renderer:
         """Bind only the samplers the linked program really reads: the GLSL compiler drops
         one whose result cannot reach a pixel (a texture on a mesh with no lights, say)."""
         m = scene.material
+        bound: set[str] = set()
 
         def bind(uniform: str, unit: int, texture) -> None:
             if uniform in program:
                 texture().use(location=unit)
                 program[uniform].value = unit
+                bound.add(uniform)
 
         if scene.lighting == "cel":
             bind("u_toon_lut", TOON_LUT_UNIT, lambda: self._toon_lut(scene.cel.table))
@@ -148,6 +155,23 @@ class Renderer:
             ))
         if key.environment:
             bind("u_environment", ENVIRONMENT_UNIT, lambda: self.textures.cubemap(self.assets, scene.environment.cubemap))
+        if self.uber:
+            # The uber-shader's samplers are all active, whatever the scene: each needs a
+            # unit of its own with a texture of its type, if only a 1×1 stand-in.
+            for uniform, unit, kind in (
+                ("u_toon_lut", TOON_LUT_UNIT, "2d"), ("u_diffuse_map", DIFFUSE_UNIT, "2d"),
+                ("u_normal_map", NORMAL_UNIT, "2d"), ("u_environment", ENVIRONMENT_UNIT, "cube"),
+            ):
+                if uniform not in bound:
+                    bind(uniform, unit, lambda kind=kind: self._dummy(kind))
+
+    def _dummy(self, kind: str):
+        if kind not in self._dummies:
+            texel = bytes([128, 128, 255])
+            self._dummies[kind] = (
+                self.ctx.texture((1, 1), 3, texel) if kind == "2d" else self.ctx.texture_cube((1, 1), 3, texel * 6)
+            )
+        return self._dummies[kind]
 
     def _toon_lut(self, table) -> moderngl.Texture:
         """The cel colour table as an N×1 float texture, nearest and clamped (made once per table)."""
@@ -186,7 +210,8 @@ class Renderer:
         timings: dict[str, float] = {}
         t0 = time.perf_counter()
         key = FeatureKey.of(scene)
-        program, compiled = self.programs.get(key)
+        program_key = UBER if self.uber else key
+        program, compiled = self.programs.get(program_key)
 
         outline = skybox = None
         if key.outline:
@@ -199,11 +224,14 @@ class Renderer:
         timings["compile"] = (t1 - t0) * 1e3
 
         mesh_key, gpu_mesh = self.meshes.get(
-            scene.mesh, flat=scene.shading == "flat", uv=key.uv, tangents=key.normal_map == "tangent"
+            scene.mesh, flat=scene.shading == "flat", uv=key.uv or self.uber,
+            tangents=key.normal_map == "tangent" or self.uber,
         )
-        vao = self._vertex_array(key, program, mesh_key, gpu_mesh)
+        vao = self._vertex_array(program_key, program, mesh_key, gpu_mesh)
         uniforms = scene_uniforms(scene)
         write_uniforms(program, uniforms)
+        if self.uber:
+            write_uniforms(program, uber_uniforms(key, uniforms))
         self._bind_textures(scene, key, program)
 
         # llvmpipe offers 4 samples at most; a request for more gets the most there is.
