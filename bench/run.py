@@ -2,13 +2,15 @@
 
     make bench                # or: .venv/bin/python bench/run.py [--repeats N] [--json out.json]
 
-Runs, for the same scene and size:
+Runs, for the same scene and size (bench/scenes.py):
   service   this service end to end: HTTP POST /v1/render to `python -m server --workers 1`
   inproc    its in-process renderer (Renderer.render + PNG encode), phases split
   floor     the raw moderngl floor (bench/floor.py)
   pyrender  pyrender's OffscreenRenderer (bench/peer_pyrender.py), if installed
-and the PNG encoder at each zlib level.  Medians are reported with ratios to the floor;
-the machines are shared, so absolute times are only indicative.
+then how inproc, floor and pyrender grow with pixels and with triangles, and the PNG
+encoders (Pillow's zlib levels and strategies, pypng at 16 bits) by size and time.
+Medians are reported with ratios to the floor; the machines are shared, so absolute times
+are only indicative.
 """
 
 from __future__ import annotations
@@ -20,32 +22,35 @@ import socket
 import statistics
 import subprocess
 import sys
+import tempfile
 import time
+import zlib
 from pathlib import Path
+
+import numpy as np
 
 ROOT = Path(__file__).resolve().parents[1]
 sys.path.insert(0, str(ROOT))
 sys.path.insert(0, str(ROOT / "bench"))
 
+from scenes import PIXEL_SIDES, SIDE_BY_SIDE, SPHERE_SUBDIVISIONS, pixels_scene, triangles_scene  # noqa: E402
+
+from server.assets.library import Assets  # noqa: E402
+from server.assets.store import AssetStore  # noqa: E402
 from server.encode import encode_png  # noqa: E402
 from server.gpu.renderer import Renderer  # noqa: E402
 from server.scene.parse import parse_scene  # noqa: E402
-
-SCENES = {
-    "sphere-512-msaa4": {"width": 512, "height": 512},
-    "sphere-512-msaa0": {"width": 512, "height": 512, "msaa": 0},
-    "sphere-1024-msaa4": {"width": 1024, "height": 1024},
-    "sphere7-512-msaa4": {"width": 512, "height": 512, "mesh": {"primitive": "sphere", "subdivisions": 7}},
-}
-
 
 def med(xs: list[float]) -> float:
     return statistics.median(xs)
 
 
-def bench_inproc(scene, repeats: int) -> dict[str, list[float]]:
-    r = Renderer()
-    r.render(scene)  # compile and JIT
+ASSETS = Assets(AssetStore(tempfile.mkdtemp(prefix="shadeplay-bench-")))
+
+
+def bench_inproc(scene, repeats: int) -> tuple[dict[str, list[float]], np.ndarray]:
+    r = Renderer(assets=ASSETS)
+    first = r.render(scene)  # compile and JIT
     out: dict[str, list[float]] = {"draw": [], "readback": [], "encode": [], "total": []}
     for _ in range(repeats):
         t0 = time.perf_counter()
@@ -57,7 +62,8 @@ def bench_inproc(scene, repeats: int) -> dict[str, list[float]]:
         out["readback"].append(res.timings_ms["readback"])
         out["encode"].append((t2 - t1) * 1e3)
         out["total"].append((t2 - t0) * 1e3)
-    return out
+    out["pixels_per_triangle"] = [first.pixels_per_triangle]
+    return out, first.pixels
 
 
 def _free_port() -> int:
@@ -126,39 +132,92 @@ def bench_pyrender(body: dict, repeats: int) -> dict | None:
     return json.loads(out.stdout.strip().splitlines()[-1])
 
 
-def bench_png_levels(scene, repeats: int) -> list[dict]:
-    pixels = Renderer().render(scene).pixels
+def bench_png(repeats: int) -> list[dict]:
+    """Size against time for each encoder setting, on two renders at 8 bits and one at 16."""
+    images = {
+        "sphere-512": Renderer(assets=ASSETS).render(parse(SIDE_BY_SIDE["sphere-512-msaa4"])).pixels,
+        "bricks-env-1024": Renderer(assets=ASSETS).render(parse(SIDE_BY_SIDE["bricks-env-1024"])).pixels,
+    }
+    deep = parse(SIDE_BY_SIDE["sphere-512-msaa4"] | {"quality": {"precision": "rgba16f", "png_bits": 16}})
+    images["sphere-512, 16-bit"] = Renderer(assets=ASSETS).render(deep).channels(16)
+    settings = [("Pillow", level, zlib.Z_DEFAULT_STRATEGY) for level in (0, 1, 3, 6, 9)]
+    settings += [("Pillow", level, zlib.Z_RLE) for level in (1, 6)] + [("Pillow", 1, zlib.Z_HUFFMAN_ONLY)]
+    strategy_name = {zlib.Z_DEFAULT_STRATEGY: "default", zlib.Z_RLE: "RLE", zlib.Z_HUFFMAN_ONLY: "Huffman only"}
     rows = []
-    for level in (0, 1, 3, 6, 9):
-        ts = []
-        for _ in range(repeats):
-            t0 = time.perf_counter()
-            data = encode_png(pixels, compress_level=level)
-            ts.append((time.perf_counter() - t0) * 1e3)
-        rows.append({"level": level, "ms": med(ts), "bytes": len(data)})
+    for image_name, pixels in images.items():
+        deep16 = pixels.dtype == np.uint16
+        for encoder, level, strategy in [("pypng", lv, None) for lv in (0, 1, 6)] if deep16 else settings:
+            ts = []
+            for _ in range(repeats if level < 9 else max(3, repeats // 10)):
+                t0 = time.perf_counter()
+                data = encode_png(pixels, level) if strategy is None else encode_png(pixels, level, strategy)
+                ts.append((time.perf_counter() - t0) * 1e3)
+            rows.append({"image": image_name, "encoder": encoder, "level": level,
+                         "strategy": strategy_name.get(strategy, "–"), "ms": med(ts), "bytes": len(data)})
     return rows
+
+
+def bench_growth(repeats: int) -> dict[str, list[dict]]:
+    """inproc, floor and pyrender as pixels grow (default sphere) and as triangles grow (512²)."""
+    series = {
+        "pixels": [(f"{side}²", pixels_scene(side)) for side in PIXEL_SIDES],
+        "triangles": [(f"sphere {n}", triangles_scene(n)) for n in SPHERE_SUBDIVISIONS]
+        + [("torus 2M", SIDE_BY_SIDE["torus-2M-512"])],
+    }
+    from floor import run_floor  # bench/floor.py
+
+    out: dict[str, list[dict]] = {}
+    for axis, points in series.items():
+        out[axis] = []
+        for label, body in points:
+            scene = parse(body)
+            inproc, _ = bench_inproc(scene, repeats)
+            floor, _ = run_floor(scene, repeats, ASSETS)
+            peer = bench_pyrender(body, repeats)
+            out[axis].append({
+                "label": label, "pixels": scene.width * scene.height,
+                "triangles": _faces(scene),
+                "inproc": inproc, "floor": floor, "pyrender": peer,
+            })
+    return out
+
+
+def _faces(scene) -> int:
+    from server.geometry.primitives import build
+
+    return build(scene.mesh, ASSETS).face_count
+
+
+def parse(body: dict):
+    return parse_scene(body, assets=ASSETS)
 
 
 def main() -> None:
     ap = argparse.ArgumentParser()
     ap.add_argument("--repeats", type=int, default=30)
+    ap.add_argument("--growth-repeats", type=int, default=10)
     ap.add_argument("--json", type=Path)
     args = ap.parse_args()
     from floor import run_floor  # bench/floor.py
 
-    report: dict = {"scenes": {}, "png": None}
-    service = bench_service(SCENES, args.repeats)
-    for name, body in SCENES.items():
-        s = parse_scene(body)
+    report: dict = {"scenes": {}}
+    service = bench_service(SIDE_BY_SIDE, args.repeats)
+    for name, body in SIDE_BY_SIDE.items():
+        s = parse(body)
+        inproc, image = bench_inproc(s, args.repeats)
+        floor, floor_image = run_floor(s, args.repeats, ASSETS)
         row = {
-            "inproc": bench_inproc(s, args.repeats),
-            "floor": run_floor(s, args.repeats),
+            "inproc": inproc,
+            "floor": floor,
+            # The floor must draw the same image, or it is not the floor of this scene.
+            "floor_max_difference": int(np.abs(image.astype(int) - floor_image.astype(int)).max()),
             "service": service[name],
             "service 304": service[name + ":304"],
-            "pyrender": bench_pyrender(body, args.repeats) if "msaa0" in name or "sphere7" in name else None,
+            "pyrender": bench_pyrender(body, args.repeats) if s.msaa == 0 else None,
         }
         report["scenes"][name] = row
-    report["png"] = bench_png_levels(parse_scene(SCENES["sphere-512-msaa4"]), args.repeats)
+    report["growth"] = bench_growth(args.growth_repeats)
+    report["png"] = bench_png(args.repeats)
     report["gl_renderer"] = Renderer().info["renderer"]
     if args.json:
         args.json.write_text(json.dumps(report, indent=1))
@@ -185,13 +244,31 @@ def markdown(report: dict) -> str:
     lines += [
         "",
         "¹ pyrender's render() draws and reads back in one call.  `service 304`: the same POST",
-        "with `If-None-Match` set to the ETag, answered without a render.",
+        "with `If-None-Match` set to the ETag, answered without a render.  The floor's image",
+        "differs from the service's by at most "
+        + ", ".join(f"{r['floor_max_difference']} ({n})" for n, r in report["scenes"].items()) + " of 255.",
         "",
     ]
-    lines.append("| PNG zlib level | median ms | bytes |")
-    lines.append("|---:|---:|---:|")
+    for axis, rows in report["growth"].items():
+        lines.append(f"| {axis} | pixels | triangles | inproc draw ms | inproc total | floor total | pyrender total "
+                     "| inproc ÷ floor | pyrender ÷ floor | floor draw ÷ first |")
+        lines.append("|---|---:|---:|---:|---:|---:|---:|---:|---:|---:|")
+        first_draw = med(rows[0]["floor"]["draw"])
+        for r in rows:
+            floor = med(r["floor"]["total"])
+            peer = med(r["pyrender"]["total"]) if r["pyrender"] else None
+            peer_cells = f"{peer:.1f} | " if peer else "– | "
+            peer_ratio = f"{peer / floor:.2f}" if peer else "–"
+            lines.append(
+                f"| {r['label']} | {r['pixels']:,} | {r['triangles']:,} | {med(r['inproc']['draw']):.1f} | "
+                f"{med(r['inproc']['total']):.1f} | {floor:.1f} | {peer_cells}{med(r['inproc']['total']) / floor:.2f} | "
+                f"{peer_ratio} | {med(r['floor']['draw']) / first_draw:.1f} |"
+            )
+        lines.append("")
+    lines.append("| image | encoder | zlib level | strategy | median ms | bytes |")
+    lines.append("|---|---|---:|---|---:|---:|")
     for p in report["png"]:
-        lines.append(f"| {p['level']} | {p['ms']:.2f} | {p['bytes']} |")
+        lines.append(f"| {p['image']} | {p['encoder']} | {p['level']} | {p['strategy']} | {p['ms']:.2f} | {p['bytes']:,} |")
     return "\n".join(lines)
 
 

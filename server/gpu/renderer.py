@@ -38,7 +38,8 @@ MIN_PIXELS_PER_TRIANGLE = 5.0
 @dataclass
 class RenderResult:
     pixels: np.ndarray  # (H, W, 3) uint8, row 0 at the top
-    coverage: np.ndarray  # (H, W) float in [0, 1]: how much of each pixel the mesh covers
+    # (H, W) alpha: uint8 (255 = covered) from an 8-bit target, float32 in [0, 1] otherwise.
+    alpha: np.ndarray
     # (H, W, 3) float32 in [0, 1] before 8-bit rounding, for a float target or supersampling.
     linear: np.ndarray | None = None
     timings_ms: dict[str, float] = field(default_factory=dict)
@@ -50,6 +51,14 @@ class RenderResult:
     # should see (too many triangles for the view).
     pixels_per_triangle: float = 0.0
     warnings: list[str] = field(default_factory=list)
+
+    @property
+    def coverage(self) -> np.ndarray:
+        """(H, W) float64 in [0, 1]: how much of each pixel the mesh covers (made on demand:
+        at 2048² the float copy costs more than the draw's readback)."""
+        if self.alpha.dtype == np.uint8:
+            return self.alpha.astype(np.float64) / 255.0
+        return self.alpha.astype(np.float64)
 
     def channels(self, bits: int) -> np.ndarray:
         """The image at 8 or 16 bits per channel: round((2^bits − 1) · c)."""
@@ -301,14 +310,16 @@ class Renderer:
             # The shaders clamp, but blending of MSAA samples and the background may not.
             linear = np.clip(linear, 0.0, 1.0)
             pixels = np.round(linear[..., :3] * 255.0).astype(np.uint8)
-            coverage = linear[..., 3].astype(np.float64)
+            alpha = linear[..., 3]
+            covered = float(alpha.sum(dtype=np.float64))
             linear = np.ascontiguousarray(linear[..., :3])
         else:
             pixels = np.ascontiguousarray(rgba[..., :3])
-            coverage = rgba[..., 3].astype(np.float64) / 255.0
+            alpha = rgba[..., 3]
+            covered = float(alpha.sum(dtype=np.uint64)) / 255.0
         t3 = time.perf_counter()
         timings["readback"] = (t3 - t2) * 1e3
-        ppt = float(coverage.sum()) / max(gpu_mesh.face_count, 1)
+        ppt = covered / max(gpu_mesh.face_count, 1)
         warnings = []
         if ppt < MIN_PIXELS_PER_TRIANGLE:
             warnings.append(
@@ -317,7 +328,7 @@ class Renderer:
             )
         return RenderResult(
             pixels=pixels,
-            coverage=coverage,
+            alpha=alpha,
             linear=linear,
             timings_ms=timings,
             compiled=compiled,

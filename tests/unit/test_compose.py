@@ -8,6 +8,7 @@ import pytest
 
 from server.shading.compose import GLSL_VERSION, program_source, shader_dir
 from server.shading.features import FeatureKey
+from server.shading.uber import UBER
 from tests.support import scene
 
 
@@ -113,6 +114,8 @@ def test_every_chunk_is_used_by_some_key():
                 env = {"cubemap": "builtin:sky", "reflect": {"strength": 0.5, "roughness": roughness}}
                 for stage in _sources(material=material, environment=env, quality={"environment": mode}):
                     used.update(stage.sources)
+    for stage in program_source(UBER):  # the comparison's uber-shader (server/shading/uber.py)
+        used.update(stage.sources)
     on_disk = {f"chunks/{p.name}" for p in (shader_dir() / "chunks").glob("*.glsl")}
     assert on_disk <= used, on_disk - used
 
