@@ -51,4 +51,5 @@ FEATURES = {
     "diffuse map": {"mesh": {"primitive": "torus"}, "material": {"diffuse_map": "builtin:checker"}},
     "normal + env map": SIDE_BY_SIDE["bricks-env-1024"] | {"width": 512, "height": 512, "msaa": 4},
     "glossy env (prefiltered)": {"environment": {"cubemap": "builtin:sky", "reflect": {"strength": 0.5, "roughness": 0.4}}},
+    "unlit (a baked map)": {"lighting": "unlit", "material": {"diffuse": [1, 1, 1], "diffuse_map": "builtin:checker"}},
 }

@@ -146,7 +146,7 @@ async function compareVariants() {
 
 function fillCompareChoices() {
   const field = $("compare-field").value;
-  const choices = field === "shading" ? ["flat", "gouraud", "phong"] : ["lambert", "phong", "blinn_phong", "cel", "normalized_phong", "normalized_blinn_phong", "ggx"];
+  const choices = field === "shading" ? ["flat", "gouraud", "phong"] : ["lambert", "phong", "blinn_phong", "cel", "normalized_phong", "normalized_blinn_phong", "ggx", "unlit"];
   for (const [id, pick] of [["compare-a", field === "shading" ? "gouraud" : "phong"], ["compare-b", field === "shading" ? "phong" : "blinn_phong"]]) {
     $(id).replaceChildren(...choices.map((c) => { const o = document.createElement("option"); o.value = c; o.textContent = c; o.selected = c === pick; return o; }));
   }

@@ -220,7 +220,7 @@ export class SceneForm {
       this.color(["material", "ambient"], "k_a (ambient)", [0, 0, 0]),
       this.color(["material", "diffuse"], lighting === "ggx" ? "Base colour (k_d)" : "k_d (diffuse)", [0.5, 0.2, 0.7]),
     ];
-    if (lighting !== "ggx" && lighting !== "cel" && lighting !== "lambert") {
+    if (!["ggx", "cel", "lambert", "unlit"].includes(lighting)) {
       parts.push(this.color(["material", "specular"], "k_s (specular)", [0.7, 0.7, 0.7]));
       parts.push(this.slider(["material", "shininess"], "Shininess n", { min: 0, max: 1000, step: 1, fallback: 200 }));
     }
@@ -309,7 +309,7 @@ export class SceneForm {
     const lighting = this.value(["lighting"], "blinn_phong");
     const parts = [
       this.select(["shading"], "Shading", ["flat", "gouraud", "phong"], { fallback: "phong" }),
-      this.select(["lighting"], "Lighting model", ["lambert", "phong", "blinn_phong", "cel", "normalized_phong", "normalized_blinn_phong", "ggx"], {
+      this.select(["lighting"], "Lighting model", ["lambert", "phong", "blinn_phong", "cel", "normalized_phong", "normalized_blinn_phong", "ggx", "unlit"], {
         fallback: "blinn_phong",
         onPick: (v) => {
           const scene = this.getScene();

@@ -79,6 +79,9 @@ def direct(scene, n, l, v, idif, ispec, albedo=None) -> np.ndarray:
 def shade(scene, p: np.ndarray, n: np.ndarray, albedo: np.ndarray | None = None) -> np.ndarray:
     """Colour (..., 3), clamped to [0, 1], at world points ``p`` with unit normals ``n``."""
     mat = scene.material
+    if scene.lighting == "unlit":
+        kd = np.asarray(mat.diffuse, dtype=np.float64) if albedo is None else albedo
+        return np.clip(np.broadcast_to(kd, p.shape).copy(), 0.0, 1.0)
     ka = np.asarray(mat.ambient, dtype=np.float64)
     v = _unit(np.asarray(scene.camera.eye, dtype=np.float64) - p)
     total = np.zeros(p.shape[:-1] + (3,))

@@ -441,8 +441,9 @@ class Scene(Strict):
     material: Material = Material()
     lights: list[Light] = Field(default_factory=_default_lights, max_length=8)
     shading: Literal["flat", "gouraud", "phong"] = "phong"
+    # "unlit": the colour is k_d times the diffuse map, no lights (a baked map: /v1/bake).
     lighting: Literal[
-        "lambert", "phong", "blinn_phong", "cel", "normalized_phong", "normalized_blinn_phong", "ggx"
+        "lambert", "phong", "blinn_phong", "cel", "normalized_phong", "normalized_blinn_phong", "ggx", "unlit"
     ] = "blinn_phong"
     space: Literal["eye", "world"] = "eye"
     width: Int = Field(512, ge=1)

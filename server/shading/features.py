@@ -44,7 +44,8 @@ class FeatureKey:
 
     @classmethod
     def of(cls, scene: Scene) -> "FeatureKey":
-        lights = scene.lights
+        # Unlit scenes draw no light: none is declared, uploaded or looped over.
+        lights = [] if scene.lighting == "unlit" else scene.lights
         m, env = scene.material, scene.environment
         positional = [l for l in lights if isinstance(l, (PointLight, SpotLight))]
         return cls(
@@ -110,7 +111,9 @@ class FeatureKey:
     def chunk_for(self, name: str, stage: Stage) -> str | None:
         """The chunk file (without .glsl) that ``#include <name>`` means here, or None."""
         if name in ("lighting_vertex", "lighting_fragment"):
-            return "lighting" if name == f"lighting_{self.lighting_stage}" else None
+            if name != f"lighting_{self.lighting_stage}":
+                return None
+            return "lighting_unlit" if self.lighting == "unlit" else "lighting"
         if name in ("shading_vertex", "shading_fragment"):
             return f"shading_{self.shading}_{stage}"
         if name in ("uv_pars_vertex", "uv_vertex", "uv_pars_fragment"):

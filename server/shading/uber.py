@@ -16,7 +16,7 @@ from server.shading.features import FeatureKey, Stage, _FixedProgram
 MAX_LIGHTS_PER_KIND = 8
 LIGHTING_INDEX = {
     "lambert": 0, "phong": 1, "blinn_phong": 2, "normalized_phong": 3,
-    "normalized_blinn_phong": 4, "cel": 5, "ggx": 6,
+    "normalized_blinn_phong": 4, "cel": 5, "ggx": 6, "unlit": 7,
 }
 SHADING_INDEX = {"flat": 0, "gouraud": 1, "phong": 2}
 NORMAL_MAP_INDEX = {"": 0, "tangent": 1, "object": 2}

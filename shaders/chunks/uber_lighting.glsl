@@ -21,7 +21,8 @@ uniform Material u_material;
 uniform sampler2D u_toon_lut;
 uniform float u_toon_exponent;
 
-// 0 lambert, 1 phong, 2 blinn_phong, 3 normalized_phong, 4 normalized_blinn_phong, 5 cel, 6 ggx
+// 0 lambert, 1 phong, 2 blinn_phong, 3 normalized_phong, 4 normalized_blinn_phong, 5 cel, 6 ggx,
+// 7 unlit
 uniform int u_lighting;
 uniform int u_cel_gradient;
 uniform int u_space_eye;
@@ -101,6 +102,7 @@ vec3 reflect_direct(vec3 N, vec3 L, vec3 V, vec3 albedo, vec3 light_diffuse, vec
 #define NUM_SPOT_LIGHTS u_num_spot_lights
 
 vec3 shade(vec3 P, vec3 N, vec3 albedo) {
+    if (u_lighting == 7) return clamp(albedo, 0.0, 1.0);
     vec3 V = view_direction(P);
     vec3 I = vec3(0.0);
 #include <light_directional>

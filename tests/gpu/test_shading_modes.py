@@ -159,3 +159,21 @@ def test_primitives_match_their_triangles(renderer, mesh):
     worst, rms = errors_255(result.pixels, ref.quantized(), mask)
     assert worst <= 2 and rms <= 0.6, (worst, rms)
     assert ref.color[mask].max() > 0.4
+
+
+@pytest.mark.parametrize("shading", ["flat", "gouraud", "phong"])
+def test_unlit_is_k_d_exactly_and_declares_no_light(renderer, shading):
+    """Unlit: each covered pixel is round(255 k_d), whatever the lights say; the program
+    declares no light at all (model only what the scene requires)."""
+    from server.shading.compose import program_source
+    from server.shading.features import FeatureKey
+
+    s = scene(width=64, height=64, lighting="unlit", shading=shading, msaa=0,
+              material={"diffuse": [0.2, 0.4, 0.6], "ambient": [0.5, 0.5, 0.5]},
+              lights=[{"type": "point", "position": [1, 1, 2]}, {"type": "spot"}])
+    result = renderer.render(s)
+    covered = result.coverage == 1.0
+    assert covered.sum() > 1000
+    assert (result.pixels[covered] == [51, 102, 153]).all()
+    vertex, fragment = program_source(FeatureKey.of(s))
+    assert "u_point" not in vertex.source + fragment.source and "u_spot" not in vertex.source + fragment.source

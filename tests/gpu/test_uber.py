@@ -19,7 +19,7 @@ def uber_renderer(assets):
 
 
 # Textures each scene really samples: the composed program's units.
-UNITS = {"cel + outline": 1, "diffuse map": 1, "normal + env map": 2, "glossy env (prefiltered)": 1}
+UNITS = {"cel + outline": 1, "diffuse map": 1, "normal + env map": 2, "glossy env (prefiltered)": 1, "unlit (a baked map)": 1}
 
 
 @pytest.mark.parametrize("name", list(FEATURES))
