@@ -125,6 +125,9 @@ def _analytic(scene, normal_rule: str, textures=None, environments=None) -> Refe
     color = shade(scene, world, normals, albedo)
     color = _environment(scene, color, world, normals, environments or {}, hit)
     bg = np.minimum(np.asarray(scene.background, dtype=np.float64), 1.0)
+    env = scene.environment
+    if env is not None and env.skybox and environments and env.cubemap in environments:
+        bg = environments[env.cubemap](dirs)  # the skybox: the environment behind each ray
     return ReferenceImage(np.where(hit[..., None], color, bg), hit, points=world, normals=normals)
 
 
