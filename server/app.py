@@ -15,7 +15,7 @@ from fastapi.openapi.utils import get_openapi
 from fastapi.staticfiles import StaticFiles
 
 from server import __version__
-from server.api import assets, batch, errors, grade, health, meta, render, shader, tradeoff
+from server.api import assets, bake, batch, errors, grade, health, meta, render, shader, tradeoff
 from server.assets.library import Assets
 from server.assets.store import AssetStore
 from server.config import Settings, get_settings
@@ -122,7 +122,7 @@ def create_app(settings: Settings | None = None) -> FastAPI:
         )
         return response
 
-    for module in (render, batch, shader, assets, grade, tradeoff, meta, health):
+    for module in (render, batch, shader, assets, bake, grade, tradeoff, meta, health):
         app.include_router(module.router)
 
     def openapi() -> dict:

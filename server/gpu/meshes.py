@@ -22,6 +22,10 @@ class GpuMesh:
     index_buffer: moderngl.Buffer | None
     vertex_count: int  # vertices drawn (indices when indexed)
     face_count: int
+    # With UVs: their bounding box ((u0, v0), (u1, v1)) and the triangles' total area in UV
+    # space, for baking (server/gpu/bake.py: which UV tiles to draw, whether UVs overlap).
+    uv_bounds: tuple[tuple[float, float], tuple[float, float]] | None = None
+    uv_area: float = 0.0
 
     def release(self) -> None:
         for b, _ in self.buffers.values():
@@ -50,12 +54,17 @@ def upload(ctx: moderngl.Context, mesh: TriangleMesh, flat: bool, uv: bool = Fal
         "a_position": (ctx.buffer(_f4(mesh.positions)), "3f"),
         "a_normal": (ctx.buffer(_f4(mesh.normals)), "3f"),
     }
+    uv_bounds, uv_area = None, 0.0
     if uv and mesh.uvs is not None:
         buffers["a_uv"] = (ctx.buffer(_f4(mesh.uvs)), "2f")
+        uv_bounds = (tuple(mesh.uvs.min(axis=0).tolist()), tuple(mesh.uvs.max(axis=0).tolist()))
+        a, b, c = (mesh.uvs[mesh.indices[:, i]] for i in range(3))
+        e, f = b - a, c - a
+        uv_area = float(0.5 * np.abs(e[:, 0] * f[:, 1] - e[:, 1] * f[:, 0]).sum())
     if tangents and mesh.uvs is not None:
         buffers["a_tangent"] = (ctx.buffer(_f4(vertex_tangents(mesh))), "4f")
     ibo = ctx.buffer(np.ascontiguousarray(mesh.indices, dtype="u4").tobytes())
-    return GpuMesh(buffers, ibo, mesh.indices.size, mesh.face_count)
+    return GpuMesh(buffers, ibo, mesh.indices.size, mesh.face_count, uv_bounds, uv_area)
 
 
 class MeshCache:

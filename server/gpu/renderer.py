@@ -140,6 +140,19 @@ class Renderer:
         for stale in [k for k in self._vaos if k[1] == mesh_key]:
             self._vaos.pop(stale).release()
 
+    def write_scene(self, scene: Scene, key: FeatureKey, program) -> dict[str, object]:
+        """The scene's uniforms and textures into ``program`` (the render's and the bake's);
+        returns the uniforms."""
+        uniforms = scene_uniforms(scene)
+        write_uniforms(program, uniforms)
+        if self.uber:
+            write_uniforms(program, uber_uniforms(key, uniforms))
+        self._bind_textures(scene, key, program)
+        if key.environment == "prefiltered":
+            face = self.textures.cubemap(self.assets, scene.environment.cubemap).size[0]
+            write_uniforms(program, {"u_env_lod": prefilter_lod(scene.environment.reflect.roughness, face)})
+        return uniforms
+
     def _bind_textures(self, scene: Scene, key: FeatureKey, program) -> None:
         """Bind only the samplers the linked program really reads: the GLSL compiler drops
         one whose result cannot reach a pixel (a texture on a mesh with no lights, say)."""
@@ -194,7 +207,7 @@ class Renderer:
 
         return self._toon_luts.get_or_make(key, make)
 
-    def _vertex_array(self, key, program, mesh_key, gpu_mesh) -> moderngl.VertexArray:
+    def vertex_array(self, key, program, mesh_key, gpu_mesh) -> moderngl.VertexArray:
         def make() -> moderngl.VertexArray:
             content = [(buf, fmt, name) for name, (buf, fmt) in gpu_mesh.buffers.items() if name in program]
             return self.ctx.vertex_array(program, content, index_buffer=gpu_mesh.index_buffer, index_element_size=4)
@@ -236,12 +249,8 @@ class Renderer:
             scene.mesh, flat=scene.shading == "flat", uv=key.uv or self.uber,
             tangents=key.normal_map == "tangent" or self.uber,
         )
-        vao = self._vertex_array(program_key, program, mesh_key, gpu_mesh)
-        uniforms = scene_uniforms(scene)
-        write_uniforms(program, uniforms)
-        if self.uber:
-            write_uniforms(program, uber_uniforms(key, uniforms))
-        self._bind_textures(scene, key, program)
+        vao = self.vertex_array(program_key, program, mesh_key, gpu_mesh)
+        uniforms = self.write_scene(scene, key, program)
 
         # llvmpipe offers 4 samples at most; a request for more gets the most there is.
         samples = min(scene.msaa, self.info["max_samples"])
@@ -249,9 +258,6 @@ class Renderer:
         ss = q.supersample
         width, height = scene.width * ss, scene.height * ss
         reversed_z = q.depth == "reversed_float"
-        if key.environment == "prefiltered":
-            face = self.textures.cubemap(self.assets, scene.environment.cubemap).size[0]
-            write_uniforms(program, {"u_env_lod": prefilter_lod(scene.environment.reflect.roughness, face)})
         if outline is not None and ss > 1:
             # The outline's width is in output pixels: s of them in the supersampled target.
             uniforms = dict(uniforms, u_viewport=(width, height), u_outline_width_px=scene.cel.outline.width_px * ss)
@@ -275,7 +281,7 @@ class Renderer:
                 mirrored = np.linalg.det(np.asarray(uniforms["u_model"])[:3, :3]) < 0
                 ctx.front_face = "cw" if mirrored else "ccw"
                 ctx.cull_face = "front"
-                self._vertex_array(OutlineKey(), outline, hull_key, hull_mesh).render(
+                self.vertex_array(OutlineKey(), outline, hull_key, hull_mesh).render(
                     moderngl.TRIANGLES, vertices=hull_mesh.vertex_count
                 )
                 ctx.disable(moderngl.CULL_FACE)

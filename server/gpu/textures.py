@@ -33,6 +33,10 @@ class TextureCache:
     def image(self, assets, asset_id: str) -> moderngl.Texture:
         return self._keep(("image", asset_id), lambda: self._texture_2d(assets.image(asset_id)))
 
+    def adopt(self, asset_id: str, pixels: np.ndarray) -> moderngl.Texture:
+        """An image made in this process (a baked map) under its asset id, with no store read."""
+        return self._keep(("image", asset_id), lambda: self._texture_2d(pixels))
+
     def bump_normals(self, assets, asset_id: str, strength: float) -> moderngl.Texture:
         return self._keep(
             ("bump", asset_id, strength), lambda: self._texture_2d(assets.normal_from_height(asset_id, strength))

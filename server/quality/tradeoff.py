@@ -20,8 +20,10 @@ import numpy as np
 from server.encode import encode_png
 from server.errors import ShadeplayError
 
-# Each knob: the scene fields it sets.  "tessellation" is the sphere's subdivisions.
-KNOBS = ("msaa", "supersample", "tessellation", "shading", "precision", "environment")
+# Each knob: the scene fields it sets.  "tessellation" is the sphere's subdivisions;
+# "bake" N > 0 bakes the lighting into an N² map first (docs/bake.md) and times the
+# render of the baked scene, 0 renders the lighting live.
+KNOBS = ("msaa", "supersample", "tessellation", "shading", "precision", "environment", "bake")
 DEFAULT_KNOBS: dict[str, list] = {
     "msaa": [0, 4],
     "supersample": [1, 2],
@@ -38,6 +40,7 @@ MAX_POINTS = 96
 # A sweep renders up to 96 × 10 times and the reference casts 16 rays a pixel: bounded.
 MAX_PIXELS = 256 * 256
 MAX_SWEEP_SAMPLES = 256
+MAX_SWEEP_BAKE = 1024
 MAX_REPEATS = 9
 AREA_SAMPLES = 4  # the reference's points per pixel along each axis
 
@@ -81,6 +84,8 @@ def check_request(body: Any, parse) -> dict:
             raise _bad("a knob takes a list of 1 to 16 values", ["knobs", name])
         if name == "environment" and any(v != "prefiltered" and not (isinstance(v, int) and not isinstance(v, bool) and 1 <= v <= MAX_SWEEP_SAMPLES) for v in values):
             raise _bad(f'environment values are "prefiltered" or a sample count from 1 to {MAX_SWEEP_SAMPLES}', ["knobs", name])
+        if name == "bake" and any(not (isinstance(v, int) and not isinstance(v, bool) and (v == 0 or 16 <= v <= MAX_SWEEP_BAKE)) for v in values):
+            raise _bad(f"bake values are 0 (live lighting) or a map side from 16 to {MAX_SWEEP_BAKE}", ["knobs", name])
     count = 1
     for values in knobs.values():
         count *= len(values)
@@ -114,6 +119,8 @@ def apply(scene_dict: dict, settings: dict) -> dict:
             quality["supersample"] = value
         elif name == "precision":
             quality["precision"] = value
+        elif name == "bake":
+            pass  # measure() bakes the scene as the other knobs leave it
         elif name == "environment":
             if value == "prefiltered":
                 quality["environment"] = "prefiltered"
@@ -159,6 +166,17 @@ def measure(renderer, plan: dict, parse) -> dict:
     out = []
     for point in plan["points"]:
         scene = parse(point["scene"], ("knobs",))
+        shown, bake_ms = point["scene"], None
+        if point["settings"].get("bake"):
+            # Baked once, before timing: the render then shows the map (a precomputation).
+            from server.gpu.bake import bake, keep
+            from server.scene.baked import baked_scene
+
+            t = time.perf_counter()
+            baked = bake(renderer, scene, point["settings"]["bake"])
+            bake_ms = round((time.perf_counter() - t) * 1e3, 3)
+            shown = baked_scene(scene, keep(renderer, baked.pixels))
+            scene = parse(shown, ("knobs",))
         renderer.render(scene)  # warm: compile, upload; not timed
         times = []
         for _ in range(plan["repeats"]):
@@ -170,7 +188,8 @@ def measure(renderer, plan: dict, parse) -> dict:
         d = np.abs(image.astype(np.float64) - truth) * 255.0
         out.append({
             "settings": point["settings"],
-            "scene": point["scene"],
+            "scene": shown,
+            **({"bake_ms": bake_ms} if bake_ms is not None else {}),
             "time_ms": round(statistics.median(times), 3),
             "times_ms": [round(t, 3) for t in times],
             "rmse": round(float(np.sqrt(np.mean(d * d))), 4),

@@ -15,7 +15,7 @@ import multiprocessing as mp
 import time
 from concurrent.futures import ThreadPoolExecutor
 from dataclasses import dataclass
-from typing import Any
+from typing import Any, NoReturn
 
 from server.errors import RenderFailed, ShadeplayError
 from server.metrics import Metrics
@@ -74,6 +74,16 @@ class RenderOutput:
     png: bytes
     meta: dict[str, Any]
     queue_ms: float
+
+
+def _raise(reply: tuple) -> NoReturn:
+    """A render process's ("error", type, message, errors?, loc?) as the project error."""
+    _, etype, message, *extra = reply
+    if etype == "internal_error":
+        raise RenderFailed(message)
+    errors = extra[0] if extra else None
+    loc = extra[1] if len(extra) > 1 else None
+    raise ShadeplayError(etype, message, errors=errors, loc=loc)
 
 
 class WorkerPool:
@@ -189,20 +199,21 @@ class WorkerPool:
         if reply[0] == "ok":
             self.rendered += 1
             return RenderOutput(reply[1], reply[2], queue_ms)
-        _, etype, message, *extra = reply
-        if etype == "internal_error":
-            raise RenderFailed(message)
-        raise ShadeplayError(etype, message, errors=extra[0] if extra else None)
+        _raise(reply)
 
     async def tradeoff(self, plan: dict, timeout_s: float) -> dict:
         """A whole sweep on one render process, so that its times compare."""
         reply, _ = await self._call(("tradeoff", plan), timeout_s)
         if reply[0] == "ok":
             return reply[1]
-        _, etype, message, *extra = reply
-        if etype == "internal_error":
-            raise RenderFailed(message)
-        raise ShadeplayError(etype, message, errors=extra[0] if extra else None)
+        _raise(reply)
+
+    async def bake(self, scene_dict: dict, size: int) -> tuple:
+        """The scene's lighting as a size² map of its UVs: (pixels, meta)."""
+        reply, _ = await self._call(("bake", scene_dict, size))
+        if reply[0] == "ok":
+            return reply[1], reply[2]
+        _raise(reply)
 
     async def info(self) -> dict:
         reply, _ = await self._call(("info",))

@@ -1,8 +1,10 @@
 """The body of one render process: it owns an EGL context and answers jobs over a pipe.
 
-Messages in:  ("render", scene_dict, debug | None) · ("info",) · ("stop",)
+Messages in:  ("render", scene_dict, debug | None) · ("tradeoff", plan) · ("bake", scene_dict, size)
+              · ("info",) · ("stop",)
 Messages out: ("ready", gl_info) once, then per job
-              ("ok", png_bytes, meta) · ("info", gl_info) · ("error", type, message)
+              ("ok", png_bytes, meta) · ("ok", answer) · ("ok", pixels, meta) · ("info", gl_info)
+              · ("error", type, message)
 
 The render process never parses HTTP; the web process never touches GL.
 """
@@ -32,6 +34,15 @@ def _tradeoff(renderer, plan: dict, assets) -> dict:
 
     # The web process checked the plan against its limits and assets; here it is only rebuilt.
     return measure(renderer, plan, lambda d, prefix=(): canonical(Scene.model_validate(d)))
+
+
+def _bake(renderer, scene_dict: dict, size: int) -> tuple:
+    from server.gpu.bake import bake
+    from server.scene.schema import Scene
+
+    result = bake(renderer, Scene.model_validate(scene_dict), size)
+    meta = {"coverage": result.coverage, "uv_area": result.uv_area, "timings_ms": result.timings_ms}
+    return result.pixels, meta
 
 
 def worker_main(conn: Connection, config: dict | None = None) -> None:
@@ -64,13 +75,16 @@ def worker_main(conn: Connection, config: dict | None = None) -> None:
         if kind == "info":
             conn.send(("info", dict(renderer.info, resources=renderer.resources(), rss_bytes=_rss_bytes())))
             continue
-        if kind == "tradeoff":
+        if kind in ("tradeoff", "bake"):
             try:
-                conn.send(("ok", _tradeoff(renderer, message[1], assets)))
+                if kind == "tradeoff":
+                    conn.send(("ok", _tradeoff(renderer, message[1], assets)))
+                else:
+                    conn.send(("ok", *_bake(renderer, message[1], message[2])))
             except ShadeplayError as exc:
-                conn.send(("error", exc.type, exc.message, exc.errors))
+                conn.send(("error", exc.type, exc.message, exc.errors, exc.loc))
             except Exception:
-                log.error("tradeoff failed:\n%s", traceback.format_exc())
+                log.error("%s failed:\n%s", kind, traceback.format_exc())
                 conn.send(("error", "internal_error", "the render process failed; see the service log"))
             continue
         if kind != "render":
@@ -102,7 +116,7 @@ def worker_main(conn: Connection, config: dict | None = None) -> None:
             }
             conn.send(("ok", png, meta))
         except ShadeplayError as exc:
-            conn.send(("error", exc.type, exc.message, exc.errors))
+            conn.send(("error", exc.type, exc.message, exc.errors, exc.loc))
         except Exception:
             log.error("render failed:\n%s", traceback.format_exc())
             conn.send(("error", "internal_error", "the render process failed; see the service log"))

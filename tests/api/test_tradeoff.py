@@ -22,6 +22,31 @@ def test_pareto_keeps_exactly_the_undominated():
         assert (i in frontier) == (not dominated)
 
 
+def test_a_baked_point_shows_its_stored_map_at_nearly_the_live_error(client):
+    """bake N: the lighting baked into an N² map, then the unlit scene that shows it is
+    timed; its scene names a stored asset, so a client can apply the point as it is.
+    Measured at 64² (default sphere): live RMSE 1.17, baked at 256² 1.56 of 255."""
+    r = client.post("/v1/tradeoff", json={"scene": SMALL, "repeats": 1, "knobs": {"bake": [0, 256]}})
+    assert r.status_code == 200, r.text
+    live, baked = (next(p for p in r.json()["points"] if p["settings"]["bake"] == n) for n in (0, 256))
+    assert "bake_ms" not in live and baked["bake_ms"] > 0
+    assert baked["scene"]["lighting"] == "unlit" and live["scene"].get("lighting") is None
+    asset = baked["scene"]["material"]["diffuse_map"]
+    assert client.get(f"/v1/assets/{asset}").json()["width"] == 256
+    assert client.post("/v1/render", json=baked["scene"]).status_code == 200
+    assert baked["rmse"] <= live["rmse"] + 1.0
+
+
+def test_a_skybox_is_in_the_reference_too(client):
+    """The reference draws the sky behind the sphere where the skybox is on (it once left
+    the background colour there: RMSE 71 on every setting).  Measured at 64²: RMSE 3.6,
+    most of it the 128² cubemap's bilinear texels against the analytic sky's sharp horizon."""
+    env = {"cubemap": "builtin:sky", "reflect": {"strength": 0.5}}
+    r = client.post("/v1/tradeoff", json={"scene": SMALL | {"environment": env}, "repeats": 1, "knobs": {"msaa": [4]}})
+    assert r.status_code == 200, r.text
+    assert r.json()["points"][0]["rmse"] < 6.0
+
+
 def test_tradeoff_sweep_measures_error_that_falls_with_quality(client):
     r = client.post("/v1/tradeoff", json={"scene": SMALL, "repeats": 2,
                                           "knobs": {"msaa": [0, 4], "tessellation": [1, 5]}})
@@ -58,6 +83,9 @@ def test_tradeoff_sweep_measures_error_that_falls_with_quality(client):
     ({"scene": SMALL, "repeats": 0}, ["repeats"]),
     ({"scene": {"width": 512, "height": 256}}, ["scene", "width"]),
     ({"scene": SMALL, "knobs": {"environment": [4096]}}, ["knobs", "environment"]),
+    ({"scene": SMALL, "knobs": {"bake": [8]}}, ["knobs", "bake"]),
+    ({"scene": SMALL, "knobs": {"bake": [2048]}}, ["knobs", "bake"]),
+    ({"scene": SMALL, "knobs": {"bake": [True]}}, ["knobs", "bake"]),
     ({"scene": SMALL, "extra": 1}, ["extra"]),
 ])
 def test_tradeoff_rejects_with_the_field(client, body, loc):

@@ -1,0 +1,127 @@
+"""Baking, measured (docs/bake.md):
+
+    .venv/bin/python bench/bake.py [--repeats N]
+
+1. What a bake costs and what it saves: for scenes of rising lighting cost, the bake's
+   time per map size and the median render of the live and of the baked scene (256²).
+2. How the error grows when the view or the light moves away from the bake: RMSE and max
+   (1/255, interior pixels) against the float64 reference of the moved scene, with and
+   without a specular term, from one 512² bake.
+"""
+
+from __future__ import annotations
+
+import argparse
+import math
+import statistics
+import sys
+import tempfile
+import time
+from pathlib import Path
+
+import numpy as np
+
+ROOT = Path(__file__).resolve().parents[1]
+sys.path.insert(0, str(ROOT))
+
+from server.assets.library import Assets  # noqa: E402
+from server.assets.store import AssetStore  # noqa: E402
+from server.encode import encode_png  # noqa: E402
+from server.gpu.bake import bake, keep  # noqa: E402
+from server.gpu.renderer import Renderer  # noqa: E402
+from server.reference import reference_image  # noqa: E402
+from server.scene.baked import baked_scene  # noqa: E402
+from server.scene.parse import parse_scene  # noqa: E402
+from tests.support import interior  # noqa: E402
+
+ASSETS = Assets(AssetStore(tempfile.mkdtemp(prefix="shadeplay-bench-")))
+VIEW = {"width": 256, "height": 256}
+THREE_LIGHTS = [
+    {"type": "point", "position": [2, 3, 4]},
+    {"type": "spot", "position": [-2, 2, 3], "direction": [0.6, -0.6, -1], "cutoff_deg": 35},
+    {"type": "directional", "direction": [0, -1, -1], "diffuse": [0.3, 0.3, 0.3]},
+]
+GLOSSY = {"cubemap": "builtin:sky", "skybox": False, "reflect": {"strength": 0.5, "roughness": 0.4}}
+COST_SCENES = {
+    "Blinn-Phong, 1 point light": {},
+    "3 lights (point, spot, directional)": {"lights": THREE_LIGHTS},
+    "normal map + 3 lights": {"lights": THREE_LIGHTS, "material": {"normal_map": {"texture": "builtin:bricks-normal"}}},
+    "glossy env, Monte Carlo 64": {"environment": GLOSSY, "quality": {"environment": "monte_carlo", "environment_samples": 64}},
+}
+SIZES = (256, 512, 1024, 2048)
+
+
+def timed_render(renderer, scene, repeats: int) -> float:
+    renderer.render(scene)
+    ts = []
+    for _ in range(repeats):
+        t0 = time.perf_counter()
+        encode_png(renderer.render(scene).pixels)
+        ts.append((time.perf_counter() - t0) * 1e3)
+    return statistics.median(ts)
+
+
+def cost_table(repeats: int) -> list[str]:
+    r = Renderer(assets=ASSETS)
+    lines = ["| scene | live render ms | bake 256² / 512² / 1024² / 2048² ms | baked render ms (1024² map) | live ÷ baked |",
+             "|---|---:|---:|---:|---:|"]
+    for name, fields in COST_SCENES.items():
+        scene = parse_scene(VIEW | fields, assets=ASSETS)
+        live = timed_render(r, scene, repeats)
+        bakes, shown = [], None
+        for size in SIZES:
+            t0 = time.perf_counter()
+            result = bake(r, scene, size)
+            bakes.append((time.perf_counter() - t0) * 1e3)
+            if size == 1024:
+                shown = parse_scene(baked_scene(scene, keep(r, result.pixels)), assets=ASSETS)
+        baked = timed_render(r, shown, repeats)
+        lines.append(f"| {name} | {live:.1f} | {' / '.join(f'{b:.0f}' for b in bakes)} | {baked:.1f} | {live / baked:.1f} |")
+    return lines
+
+
+def _orbit(deg: float) -> dict:
+    t = math.radians(deg)
+    return {"camera": {"eye": [3 * math.sin(t), 0.0, 3 * math.cos(t)]}}
+
+
+def _light_turned(deg: float) -> dict:
+    x, y, z = parse_scene({}).lights[0].position
+    t = math.radians(deg)
+    return {"lights": [{"type": "point", "position": [x * math.cos(t) + z * math.sin(t), y, -x * math.sin(t) + z * math.cos(t)]}]}
+
+
+def motion_table() -> list[str]:
+    r = Renderer(assets=ASSETS)
+    lines = ["| material | moved | by | RMSE baked | max baked | RMSE live |", "|---|---|---:|---:|---:|---:|"]
+    for label, material in (("k_s 0.7 (default)", {}), ("k_s 0 (diffuse only)", {"material": {"specular": [0, 0, 0]}})):
+        source = VIEW | material
+        asset_id = keep(r, bake(r, parse_scene(source, assets=ASSETS), 512).pixels)
+        for what, move in (("view", _orbit), ("light", _light_turned)):
+            for deg in (0, 10, 20, 40, 90):
+                if what == "light" and deg == 0:
+                    continue
+                view = parse_scene(source | move(deg), assets=ASSETS)
+                ref = reference_image(view)
+                live = r.render(view)
+                mask = interior(ref.mask, live.coverage)
+                truth = ref.quantized().astype(float)
+                shown = r.render(parse_scene(baked_scene(view, asset_id), assets=ASSETS)).pixels.astype(float)
+                d, e = (shown - truth)[mask], (live.pixels.astype(float) - truth)[mask]
+                lines.append(f"| {label} | {what} | {deg}° | {np.sqrt(np.mean(d * d)):.2f} | {np.abs(d).max():.0f} | "
+                             f"{np.sqrt(np.mean(e * e)):.2f} |")
+    return lines
+
+
+def main() -> None:
+    ap = argparse.ArgumentParser()
+    ap.add_argument("--repeats", type=int, default=15)
+    args = ap.parse_args()
+    print(f"GL renderer: `{Renderer().info['renderer']}`\n")
+    print("\n".join(cost_table(args.repeats)))
+    print()
+    print("\n".join(motion_table()))
+
+
+if __name__ == "__main__":
+    main()

@@ -1,0 +1,79 @@
+"""POST /v1/bake: a static scene's lighting into a texture of its mesh's UVs (docs/bake.md).
+
+The map is stored as an image asset (content-addressed, like an upload), and the answer
+says its id and the scene that shows it: unlit, the map as diffuse map.
+"""
+
+from __future__ import annotations
+
+from fastapi import APIRouter, Request, Response
+from fastapi.responses import JSONResponse
+
+from server.api.body import read_json
+from server.api.deps import AssetsDep, PoolDep, SettingsDep
+from server.api.openapi import SCENE_REF, body, object_of
+from server.encode import encode_png
+from server.errors import ShadeplayError
+from server.scene.baked import DEFAULT_BAKE_SIDE, MAX_BAKE_SIDE, MIN_BAKE_SIDE, baked_scene
+from server.scene.parse import parse_scene
+
+router = APIRouter(tags=["render"])
+
+BAKE_BODY = body(
+    object_of(
+        {
+            "scene": SCENE_REF,
+            "size": {"type": "integer", "minimum": MIN_BAKE_SIDE, "maximum": MAX_BAKE_SIDE, "default": DEFAULT_BAKE_SIDE,
+                     "description": "the map's side in texels"},
+        },
+        ["scene"],
+    )
+)
+
+
+def _size(data: dict, settings) -> int:
+    size = data.get("size", DEFAULT_BAKE_SIDE)
+    top = min(MAX_BAKE_SIDE, settings.max_texture_side)
+    if not isinstance(size, int) or isinstance(size, bool) or not MIN_BAKE_SIDE <= size <= top:
+        raise ShadeplayError("validation_error", f"size: an integer from {MIN_BAKE_SIDE} to {top} (texels per side)",
+                             loc=["size"])
+    return size
+
+
+@router.post(
+    "/v1/bake",
+    openapi_extra=BAKE_BODY,
+    status_code=201,
+    responses={
+        200: {"description": "the same map was baked before (the stored asset is reused)"},
+        201: {"description": "the map is stored: its asset, the scene that shows it, coverage and timings; "
+                             "with Accept: image/png, the map itself"},
+    },
+)
+async def bake(request: Request, pool: PoolDep, settings: SettingsDep, assets: AssetsDep) -> Response:
+    data = await read_json(request, settings.max_body_bytes)
+    if not isinstance(data, dict):
+        raise ShadeplayError("validation_error", 'a bake request is a JSON object {"scene": {...}, "size": N}', loc=[])
+    unknown = sorted(set(data) - {"scene", "size"})
+    if unknown:
+        raise ShadeplayError("validation_error", f"{unknown[0]}: unknown field; send scene and size", loc=[unknown[0]])
+    if "scene" not in data:
+        raise ShadeplayError("validation_error", "scene: required", loc=["scene"])
+    size = _size(data, settings)
+    scene = parse_scene(data["scene"], settings, prefix=("scene",), assets=assets)
+    pixels, meta = await pool.bake(scene.model_dump(mode="json"), size)
+    asset_id, created = assets.store.put("image", {"pixels": pixels}, {"width": size, "height": size})
+    status = 201 if created else 200
+    if "image/png" in request.headers.get("accept", ""):
+        return Response(encode_png(pixels), status_code=status, media_type="image/png",
+                        headers={"X-Shadeplay-Asset": asset_id})
+    return JSONResponse(
+        {
+            "asset": assets.meta(asset_id),
+            "scene": baked_scene(scene, asset_id),
+            "coverage": round(meta["coverage"], 6),
+            "uv_area": round(meta["uv_area"], 6),
+            "timings_ms": {k: round(v, 3) for k, v in meta["timings_ms"].items()},
+        },
+        status_code=status,
+    )

@@ -1,0 +1,134 @@
+"""Baking (/v1/bake, docs/bake.md): the lighting of a static scene in a map of its UVs.
+
+Measured here (512² map, 256² view, interior pixels, against the float64 reference):
+at the bake view RMSE 0.50, max 6 of 255 (the live render: 0.10); with k_s = 0 the same
+from views orbited 10-90° (0.49-0.50, max 3); a baked highlight seen from 20° away: RMSE
+17.9; the light moved 10/20/40/90°: 11.5/23.0/44.1/72.1 (k_s = 0).
+"""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+import pytest
+
+from server.errors import ShadeplayError
+from server.gpu.bake import bake, bake_key, fill_gutter, keep
+from server.reference import reference_image
+from server.scene.baked import baked_scene
+from server.scene.parse import parse_scene
+from tests.support import interior
+
+MAP = 512
+VIEW = {"width": 256, "height": 256}
+DIFFUSE_ONLY = {"material": {"specular": [0, 0, 0]}}
+
+
+def _orbit(deg: float) -> dict:
+    t = math.radians(deg)
+    return {"camera": {"eye": [3 * math.sin(t), 0.0, 3 * math.cos(t)]}}
+
+
+def _light_turned(scene_json: dict, deg: float) -> dict:
+    x, y, z = parse_scene(scene_json).lights[0].position
+    t = math.radians(deg)
+    return {"lights": [{"type": "point", "position": [x * math.cos(t) + z * math.sin(t), y, -x * math.sin(t) + z * math.cos(t)]}]}
+
+
+def _errors(renderer, assets, baked_from: dict, seen: dict) -> tuple[float, float]:
+    """RMSE and max (1/255) of the baked map shown in scene ``seen``, vs its reference."""
+    source = parse_scene(baked_from, assets=assets)
+    asset_id = keep(renderer, bake(renderer, source, MAP).pixels)
+    view = parse_scene(seen, assets=assets)
+    shown = renderer.render(parse_scene(baked_scene(view, asset_id), assets=assets)).pixels.astype(float)
+    ref = reference_image(view)
+    mask = interior(ref.mask, renderer.render(view).coverage)
+    d = (shown - ref.quantized().astype(float))[mask]
+    return float(np.sqrt(np.mean(d * d))), float(np.abs(d).max())
+
+
+def test_at_the_bake_view_the_map_is_the_lighting(renderer, assets):
+    rmse, worst = _errors(renderer, assets, VIEW, VIEW)
+    assert rmse <= 1.0 and worst <= 10
+
+
+@pytest.mark.parametrize("deg", [20, 90])
+def test_view_independent_light_holds_from_any_view(renderer, assets, deg):
+    scene = VIEW | DIFFUSE_ONLY
+    rmse, worst = _errors(renderer, assets, scene, scene | _orbit(deg))
+    assert rmse <= 1.0 and worst <= 5
+
+
+def test_a_baked_highlight_stays_where_the_bake_eye_saw_it(renderer, assets):
+    rmse, _ = _errors(renderer, assets, VIEW, VIEW | _orbit(20))
+    assert rmse >= 10
+
+
+def test_error_grows_as_the_light_moves(renderer, assets):
+    scene = VIEW | DIFFUSE_ONLY
+    rmses = [_errors(renderer, assets, scene, scene | _light_turned(scene, deg))[0] for deg in (10, 20, 40)]
+    assert rmses[0] >= 5
+    assert rmses[0] < rmses[1] < rmses[2]
+
+
+def test_the_sphere_seam_wraps(renderer, assets):
+    """The icosphere's seam triangles reach u = 1.09: drawn again one tile left, they fill
+    the map's left edge, so nearly all of it is surface and both edges agree."""
+    result = bake(renderer, parse_scene(VIEW | DIFFUSE_ONLY), 256)
+    assert result.coverage >= 0.98
+    assert abs(result.uv_area - result.coverage) < 0.01
+    left, right = result.pixels[16:-16, 0].astype(int), result.pixels[16:-16, -1].astype(int)
+    assert np.abs(left - right).max() <= 6
+
+
+def test_baking_runs_per_fragment_whatever_the_shading(renderer, assets):
+    a = bake(renderer, parse_scene(VIEW | {"shading": "gouraud"}), 128).pixels
+    b = bake(renderer, parse_scene(VIEW | {"shading": "phong"}), 128).pixels
+    assert np.array_equal(a, b)
+    assert bake_key(parse_scene({"shading": "flat"})).shading == "phong"
+
+
+def test_gutter_takes_the_nearest_covered_texel_across_edges_too():
+    rgb = np.zeros((8, 8, 3), np.uint8)
+    covered = np.zeros((8, 8), bool)
+    rgb[0, 0], covered[0, 0] = 90, True
+    rgb[4, 4], covered[4, 4] = 30, True
+    out = fill_gutter(rgb, covered)
+    assert out[1, 1, 0] == 90 and out[2, 1, 0] == 90
+    assert out[7, 7, 0] == 90  # one texel from (0, 0) across the corner, three from (4, 4)
+    assert out[3, 3, 0] == 30 and out[4, 6, 0] == 30
+    assert np.array_equal(out[covered], rgb[covered])
+    assert set(np.unique(out)) == {30, 90}
+
+
+@pytest.mark.parametrize("fields,loc,text", [
+    ({"mesh": {"primitive": "cube"}}, ["scene", "mesh"], "overlap"),
+    ({"lighting": "unlit"}, ["scene", "lighting"], "no light"),
+    ({"shader": {"fragment": "out vec4 c; void main() { c = vec4(1); }"}}, ["scene", "shader"], "built-in"),
+])
+def test_what_cannot_be_baked_is_refused(renderer, fields, loc, text):
+    with pytest.raises(ShadeplayError) as info:
+        bake(renderer, parse_scene(fields), 64)
+    assert info.value.loc == loc and text in info.value.message
+
+
+def test_a_mesh_without_uvs_is_refused(renderer, assets):
+    from server.geometry.primitives import icosphere
+
+    mesh = icosphere(1)
+    asset_id, _ = assets.store.put(
+        "mesh", {"positions": mesh.positions.astype("f4"), "normals": mesh.normals.astype("f4"),
+                 "indices": mesh.indices}, {"faces": mesh.face_count},
+    )
+    with pytest.raises(ShadeplayError, match="no UV"):
+        bake(renderer, parse_scene({"mesh": {"asset": asset_id}}, assets=assets), 64)
+
+
+def test_the_baked_scene_is_unlit_and_draws_no_light(renderer, assets):
+    scene = parse_scene(VIEW | {"shading": "gouraud", "lighting": "cel", "cel": {"outline": {}},
+                                "environment": {"cubemap": "builtin:sky", "reflect": {"strength": 0.4}}}, assets=assets)
+    shown = parse_scene(baked_scene(scene, "builtin:checker"), assets=assets)
+    assert (shown.lighting, shown.shading, shown.lights, shown.cel) == ("unlit", "phong", [], None)
+    assert shown.environment.reflect is None and shown.environment.skybox
+    assert shown.material.diffuse_map == "builtin:checker" and shown.material.diffuse == (1.0, 1.0, 1.0)
