@@ -6,6 +6,7 @@ import re
 
 import pytest
 
+from server.gpu.bake import bake_key
 from server.shading.compose import GLSL_VERSION, program_source, shader_dir
 from server.shading.features import FeatureKey
 from server.shading.uber import UBER
@@ -115,6 +116,10 @@ def test_every_chunk_is_used_by_some_key():
                 for stage in _sources(material=material, environment=env, quality={"environment": mode}):
                     used.update(stage.sources)
     for stage in program_source(UBER):  # the comparison's uber-shader (server/shading/uber.py)
+        used.update(stage.sources)
+    for stage in program_source(bake_key(scene(lighting="lambert"))):  # baking (server/gpu/bake.py)
+        used.update(stage.sources)
+    for stage in _sources(lighting="unlit", material={"diffuse_map": "builtin:checker"}):
         used.update(stage.sources)
     on_disk = {f"chunks/{p.name}" for p in (shader_dir() / "chunks").glob("*.glsl")}
     assert on_disk <= used, on_disk - used
