@@ -172,7 +172,10 @@ async function measureTradeoff() {
   delete sweep.shader;
   $("tradeoff-status").textContent = "measuring…";
   try {
-    const data = await (await postJson("/v1/tradeoff", { scene: sweep, repeats: 3 })).json();
+    const request = { scene: sweep, repeats: 3 };
+    // With baked maps: 24 settings, so that the sweep stays within the service's 96.
+    if ($("tradeoff-bake").checked) request.knobs = { msaa: [0, 4], tessellation: [3, 5], shading: ["gouraud", "phong"], bake: [0, 256, 1024] };
+    const data = await (await postJson("/v1/tradeoff", request)).json();
     trade = { data, at: plotTradeoff($("tradeoff-plot"), data.points, data.frontier) };
     $("tradeoff-status").textContent = `${data.points.length} settings, ${data.frontier.length} on the frontier`;
     window.__playground.tradeoff = { count: data.points.length, at: trade.at, frontier: data.frontier, points: data.points };
@@ -192,6 +195,12 @@ function pickTradeoff(event) {
   const p = trade.data.points[best];
   plotTradeoff($("tradeoff-plot"), trade.data.points, trade.data.frontier, best);
   $("tradeoff-picked").textContent = `${JSON.stringify(p.settings)}: ${p.time_ms.toFixed(2)} ms, RMSE ${p.rmse.toFixed(3)}/255, max ${p.max_abs.toFixed(1)}, FLIP ${p.flip.toFixed(4)}`;
+  if (p.settings.bake) {
+    // A baked point is its own scene (unlit, the stored map); size and camera stay the user's.
+    scene = Object.assign(structuredClone(p.scene), { width: scene.width, height: scene.height, camera: scene.camera });
+    changed({ structural: true });
+    return;
+  }
   // Apply the setting's fields to the scene (its size stays the user's own).
   for (const key of ["msaa", "shading", "mesh"]) if (key in p.scene) scene[key] = structuredClone(p.scene[key]);
   scene.quality = Object.assign({}, scene.quality, p.scene.quality || {});

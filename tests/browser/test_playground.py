@@ -234,6 +234,30 @@ def test_tradeoff_plot_and_applying_a_point(page):
     assert ink
 
 
+def test_tradeoff_with_baked_maps_applies_the_baked_scene(page):
+    """With baked maps the sweep has 24 settings, a third of them baked; a baked point,
+    clicked, makes the scene the unlit one that shows its stored map, and it renders."""
+    page.select_option("#tradeoff-size", "64")
+    page.check("#tradeoff-bake")
+    page.click("#tradeoff-run")
+    page.wait_for_function("() => window.__playground.tradeoff && window.__playground.tradeoff.count > 0", timeout=120_000)
+    t = page.evaluate("() => window.__playground.tradeoff")
+    assert t["count"] == 24
+    baked = [i for i, p in enumerate(t["points"]) if p["settings"]["bake"]]
+    assert len(baked) == 16
+    # The baked point drawn farthest from any other, so that the click picks it.
+    def alone(i):
+        return min((t["at"][i][0] - t["at"][j][0]) ** 2 + (t["at"][i][1] - t["at"][j][1]) ** 2 for j in range(t["count"]) if j != i)
+    pick = max(baked, key=alone)
+    x, y = t["at"][pick]
+    box = page.locator("#tradeoff-plot").bounding_box()
+    scale = box["width"] / 560
+    page.mouse.click(box["x"] + x * scale, box["y"] + y * scale)
+    asset = t["points"][pick]["scene"]["material"]["diffuse_map"]
+    wait_applied(page, f"s.lighting === 'unlit' && s.material.diffuse_map === '{asset}'")
+    assert page.inner_text("#error") == ""
+
+
 def test_every_control_has_a_label(page):
     unlabelled = page.evaluate("""() => [...document.querySelectorAll('#controls input, #controls select')]
         .filter(e => !(e.id && document.querySelector(`label[for="${e.id}"]`)) && !e.getAttribute('aria-label'))
