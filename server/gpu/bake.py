@@ -6,8 +6,8 @@ so each texel is one fragment of mesh.frag's per-fragment path: the scene's ligh
 equation at the surface point that maps to the texel's centre, seen from the scene's
 camera (a baked highlight stays where that eye saw it; docs/bake.md).  Texels no triangle
 covers take the colour of the nearest covered one (a gutter), so that bilinear filtering
-and mipmaps at the UV seams do not bleed the background in.  A render of the baked scene (lighting
-"unlit", the map as diffuse map) is then one texture lookup per pixel.
+and mipmaps at the UV seams do not bleed the background in.  A render of the baked scene
+(lighting "unlit", the map as diffuse map) is then one texture lookup per pixel.
 """
 
 from __future__ import annotations
