@@ -110,6 +110,8 @@ def _bake(renderer, scene: Scene, size: int) -> BakeResult:
         color.release()
     covered = rgba[..., 3] > 0
     coverage = float(covered.mean())
+    if coverage == 0.0:
+        raise _bad_mesh(f"its UV triangles cover no texel of a {size}² map (are all its UVs on one point or line?)")
     if mesh.uv_area > MAX_UV_OVERLAP * coverage + 8.0 / size:
         raise _bad_mesh(
             f"its UV triangles cover {mesh.uv_area:.2f} tiles of area but only {coverage:.2f} of the map: "

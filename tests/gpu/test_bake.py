@@ -113,16 +113,20 @@ def test_what_cannot_be_baked_is_refused(renderer, fields, loc, text):
     assert info.value.loc == loc and text in info.value.message
 
 
-def test_a_mesh_without_uvs_is_refused(renderer, assets):
+@pytest.mark.parametrize("uvs,text", [(None, "no UV"), ("zero", "no texel"), ("huge", "tiles")])
+def test_meshes_whose_uvs_cannot_hold_a_map_are_refused(renderer, assets, uvs, text):
     from server.geometry.primitives import icosphere
 
     mesh = icosphere(1)
-    asset_id, _ = assets.store.put(
-        "mesh", {"positions": mesh.positions.astype("f4"), "normals": mesh.normals.astype("f4"),
-                 "indices": mesh.indices}, {"faces": mesh.face_count},
-    )
-    with pytest.raises(ShadeplayError, match="no UV"):
+    arrays = {"positions": mesh.positions.astype("f4"), "normals": mesh.normals.astype("f4"), "indices": mesh.indices}
+    if uvs == "zero":
+        arrays["uvs"] = np.zeros((len(mesh.positions), 2), "f4")  # every vertex at one UV point
+    elif uvs == "huge":
+        arrays["uvs"] = np.random.default_rng(0).uniform(-100, 100, (len(mesh.positions), 2)).astype("f4")
+    asset_id, _ = assets.store.put("mesh", arrays, {"faces": mesh.face_count})
+    with pytest.raises(ShadeplayError, match=text) as info:
         bake(renderer, parse_scene({"mesh": {"asset": asset_id}}, assets=assets), 64)
+    assert info.value.loc == ["scene", "mesh"]
 
 
 def test_the_baked_scene_is_unlit_and_draws_no_light(renderer, assets):
