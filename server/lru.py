@@ -1,5 +1,6 @@
 """A bounded least-recently-used map that hands each evicted value to a callback (for GL
-objects, their ``release``), shared by the render process's caches."""
+objects, their ``release``), shared by the render process's caches and the web process's
+PNG cache (bounded in bytes, by a weight per value)."""
 
 from __future__ import annotations
 
@@ -10,9 +11,15 @@ V = TypeVar("V")
 
 
 class LRU(Generic[V]):
-    def __init__(self, capacity: int, on_evict: Callable[[Hashable, V], None] | None = None) -> None:
+    def __init__(
+        self, capacity: int, on_evict: Callable[[Hashable, V], None] | None = None,
+        weigh: Callable[[V], int] | None = None,
+    ) -> None:
+        # capacity bounds the total weight: entries by default, bytes with weigh=len (say).
         self.capacity = capacity
         self.on_evict = on_evict
+        self.weigh = weigh or (lambda _value: 1)
+        self.total = 0
         self._items: OrderedDict[Hashable, V] = OrderedDict()
 
     def get(self, key: Hashable) -> V | None:
@@ -29,15 +36,22 @@ class LRU(Generic[V]):
         return value
 
     def put(self, key: Hashable, value: V) -> None:
+        if key in self._items:
+            self.total -= self.weigh(self._items[key])
         self._items[key] = value
         self._items.move_to_end(key)
-        while len(self._items) > self.capacity:
+        self.total += self.weigh(value)
+        while self.total > self.capacity and self._items:
             old_key, old = self._items.popitem(last=False)
+            self.total -= self.weigh(old)
             if self.on_evict is not None:
                 self.on_evict(old_key, old)
 
     def pop(self, key: Hashable) -> V | None:
-        return self._items.pop(key, None)
+        value = self._items.pop(key, None)
+        if value is not None:
+            self.total -= self.weigh(value)
+        return value
 
     def keys(self) -> list[Hashable]:
         return list(self._items)

@@ -2,9 +2,10 @@
 
 from __future__ import annotations
 
-from collections import OrderedDict
 from dataclasses import dataclass
 from typing import Any
+
+from server.lru import LRU
 
 
 @dataclass
@@ -16,23 +17,20 @@ class CachedPng:
 class PngCache:
     def __init__(self, max_bytes: int) -> None:
         self.max_bytes = max_bytes
-        self.bytes = 0
-        self._items: OrderedDict[str, CachedPng] = OrderedDict()
+        self._items: LRU[CachedPng] = LRU(max_bytes, weigh=lambda item: len(item.png))
+
+    @property
+    def bytes(self) -> int:
+        return self._items.total
 
     def get(self, etag: str) -> CachedPng | None:
-        item = self._items.get(etag)
-        if item is not None:
-            self._items.move_to_end(etag)
-        return item
+        return self._items.get(etag)
 
     def put(self, etag: str, png: bytes, meta: dict[str, Any]) -> None:
+        # A PNG larger than the whole cache is not kept; an ETag names the same bytes.
         if len(png) > self.max_bytes or etag in self._items:
             return
-        self._items[etag] = CachedPng(png, meta)
-        self.bytes += len(png)
-        while self.bytes > self.max_bytes:
-            _, old = self._items.popitem(last=False)
-            self.bytes -= len(old.png)
+        self._items.put(etag, CachedPng(png, meta))
 
     def __len__(self) -> int:
         return len(self._items)
