@@ -78,17 +78,26 @@ class AssetStore:
         except ShadeplayError:
             return False
 
+    def _existing(self, asset_id: str) -> Path:
+        path = self._path(asset_id)
+        if not path.exists():
+            raise unknown(asset_id)
+        return path
+
+    @staticmethod
+    def _read_meta(z, path: Path) -> dict:
+        meta = json.loads(bytes(z["_meta"]).decode())
+        meta["bytes"] = path.stat().st_size
+        return meta
+
     def load(self, asset_id: str) -> tuple[dict, dict[str, np.ndarray]]:
         hit = self._cache.get(asset_id)
         if hit is not None:
             return hit
-        path = self._path(asset_id)
-        if not path.exists():
-            raise unknown(asset_id)
+        path = self._existing(asset_id)
         with np.load(path, allow_pickle=False) as z:
             arrays = {k: z[k] for k in z.files if k != "_meta"}
-            meta = json.loads(bytes(z["_meta"]).decode())
-        meta["bytes"] = path.stat().st_size
+            meta = self._read_meta(z, path)
         self._cache.put(asset_id, (meta, arrays))
         return meta, arrays
 
@@ -101,12 +110,9 @@ class AssetStore:
         cached = self._meta.get(asset_id)
         if cached is not None:
             return cached
-        path = self._path(asset_id)
-        if not path.exists():
-            raise unknown(asset_id)
+        path = self._existing(asset_id)
         with np.load(path, allow_pickle=False) as z:
-            meta = json.loads(bytes(z["_meta"]).decode())
-        meta["bytes"] = path.stat().st_size
+            meta = self._read_meta(z, path)
         self._meta.put(asset_id, meta)
         return meta
 
