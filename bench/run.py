@@ -63,6 +63,7 @@ def bench_inproc(scene, repeats: int) -> tuple[dict[str, list[float]], np.ndarra
         out["encode"].append((t2 - t1) * 1e3)
         out["total"].append((t2 - t0) * 1e3)
     out["pixels_per_triangle"] = [first.pixels_per_triangle]
+    out["faces"] = [first.face_count]
     return out, first.pixels
 
 
@@ -176,16 +177,10 @@ def bench_growth(repeats: int) -> dict[str, list[dict]]:
             peer = bench_pyrender(body, repeats)
             out[axis].append({
                 "label": label, "pixels": scene.width * scene.height,
-                "triangles": _faces(scene),
+                "triangles": inproc["faces"][0],
                 "inproc": inproc, "floor": floor, "pyrender": peer,
             })
     return out
-
-
-def _faces(scene) -> int:
-    from server.geometry.primitives import build
-
-    return build(scene.mesh, ASSETS).face_count
 
 
 def parse(body: dict):
