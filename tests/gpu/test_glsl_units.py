@@ -3,14 +3,20 @@ spot_factor, pow_safe, normalize_or) on thousands of float32 inputs, against the
 reference functions.  The inputs are rounded to float32 first, so both sides see the same
 numbers and the difference is the GPU's arithmetic alone.
 
-Tolerance: |gpu − ref| ≤ 1e-6 + rtol · |ref|, with rtol = 1e-4 + 4e-7 · n for a lobe of
-exponent n: pow(x, n) turns a relative error ε of x into n·ε, and float32's ε is 6e-8
-(a few ulps on N·H).  The measured worst ratios are in docs/numerics.md.
+Tolerance for reflect_direct, per case and channel: |gpu − ref| ≤ 1e-6 + 1e-4·|ref| + P,
+where P is how far the float64 result moves when each of the nine input components (N, L,
+V) moves by KAPPA ulps of 1 (the largest change of the two signs, summed over components).
+So the GPU may be off by what a few float32 roundings of its inputs explain, and no more:
+that is pow(x, n)'s n·δx/x on a sharp lobe, and N·L's δ/(N·L) at a grazing light, where a
+product like 1114·N·L (the normalised 1e4 lobe at its peak) carries N·L's absolute error
+of ~1e-7.  A fixed relative tolerance cannot say both; it failed on a case with
+N·L = 1e-6 at the peak of that lobe.  Measured in docs/numerics.md.
 """
 
 from __future__ import annotations
 
 import math
+import zlib
 
 import numpy as np
 import pytest
@@ -20,6 +26,16 @@ from server.scene.parse import parse_scene
 from server.shading.harness import Harness, material_uniforms, spot_uniforms
 
 CASES = 4096
+# Input perturbation, in ulps of 1 (2^-24), that the GPU's float32 result may reflect.
+# Measured: the worst case over 300 draws of 4096 cases per model needs 0.45 of it
+# (Blinn-Phong and normalised Blinn-Phong at n = 1e4; docs/numerics.md).
+KAPPA = 8
+ULP = 2.0**-24
+
+
+def _seed(*parts) -> int:
+    """A seed that is the same in every process (Python's hash() of a str is not)."""
+    return zlib.crc32(repr(parts).encode())
 
 
 def f32(x) -> np.ndarray:
@@ -67,6 +83,23 @@ MODELS = [
 ]
 
 
+def perturbation(f, n, l, v, delta: float):
+    """f(n, l, v) in float64, and how far it moves when one component of one input moves
+    by ±delta: the larger of the two signs, summed over the nine components (first-order
+    worst case; at a step, such as N·L = 0, it is the step's height)."""
+    ref = f(n, l, v)
+    moved = np.zeros_like(ref)
+    for which in range(3):
+        for j in range(3):
+            largest = np.zeros_like(ref)
+            for sign in (1.0, -1.0):
+                x = [n.copy(), l.copy(), v.copy()]
+                x[which][:, j] += sign * delta
+                largest = np.maximum(largest, np.abs(f(*x) - ref))
+            moved += largest
+    return ref, moved
+
+
 @pytest.fixture(scope="module")
 def harness(renderer):
     return Harness(renderer)
@@ -74,17 +107,26 @@ def harness(renderer):
 
 @pytest.mark.parametrize("lighting, material", MODELS, ids=[f"{m}-{p}" for m, p in MODELS])
 def test_reflect_direct_matches_float64(harness, lighting, material):
-    rng = np.random.default_rng(abs(hash((lighting, tuple(material.items())))) % 2**32)
+    rng = np.random.default_rng(_seed(lighting, material))
     s = parse_scene({"lighting": lighting, "material": dict(material, specular=[0.7, 0.7, 0.7], diffuse=[0.5, 0.2, 0.7])})
     exponent = s.material.shininess if lighting != "ggx" else 2 / max(s.material.roughness, 0.045) ** 4
     n, l, v = _cases(rng, exponent)
     gpu = harness.run(lighting, "reflect", n, l, v, material_uniforms(lighting, s.material))[:, :3]
-    ref = direct(s, n, l, v, np.ones(3), np.ones(3))
+    ref, moved = perturbation(lambda *x: direct(s, *x, np.ones(3), np.ones(3)), n, l, v, KAPPA * ULP)
     assert np.isfinite(gpu).all()
-    rtol = 1e-4 + 4e-7 * exponent
-    excess = np.abs(gpu - ref) / (1e-6 + rtol * np.abs(ref))
+    excess = np.abs(gpu - ref) / (1e-6 + 1e-4 * np.abs(ref) + moved)
     worst = int(np.argmax(excess.max(axis=1)))
     assert excess.max() <= 1.0, (excess.max(), n[worst], l[worst], v[worst], gpu[worst], ref[worst])
+    # The tolerance can fail: it rejects a result 0.1 % off on most lit cases (measured
+    # shares 0.70–1.0, but 0.006 for a metal at the roughness floor, all highlight), and a lobe
+    # with its exponent 1 % off wherever float32 can tell (1 ≤ n ≤ 1e4 and GGX below roughness
+    # 1: excess 3.3–265; at n = 1e6, x^1.01n and x^n differ by less than float32 resolves).
+    tol = 1e-6 + 1e-4 * np.abs(ref) + moved
+    assert (0.001 * np.abs(ref) > tol).any()
+    if (lighting != "lambert" and 1 <= exponent <= 1e4) or (lighting == "ggx" and s.material.roughness < 1):
+        wrong = s.model_copy(update={"material": s.material.model_copy(update={
+            "shininess": s.material.shininess * 1.01, "roughness": max(s.material.roughness, 0.045) * 1.01})})
+        assert (np.abs(direct(wrong, n, l, v, np.ones(3), np.ones(3)) - ref) > tol).any()
     # The special cases exactly: nothing where N·L ≤ 0, the defined value at L = −V.
     assert np.all(gpu[-1] == 0) and np.all(gpu[-7] == 0)
     if lighting in ("blinn_phong", "normalized_blinn_phong") and exponent > 0:
@@ -126,7 +168,8 @@ def test_spot_factor_matches_float64_at_extreme_cones(harness, cutoff, exponent)
     ref = spot_factor(np.sum(-_unit(l) * axis, axis=1), cutoff, exponent)
     assert np.isfinite(gpu).all()
     # The cone's edge is a step: a case within float32's resolution of it (1e-6 rad) may
-    # fall either way.  Away from the edge, as for the lobes above.
+    # fall either way.  Away from the edge: one cosine, so pow(x, n)'s n·δx/x alone, with
+    # δx a few ulps (rtol = 1e-4 + 4e-7·n, 6.7 ulps; deterministic seeds, all pass).
     angle = np.arctan2(np.linalg.norm(np.cross(-l, axis), axis=1), np.sum(-l * axis, axis=1))
     away = np.abs(angle - math.radians(cutoff)) > 1e-6 * (1 + math.radians(cutoff))
     rtol = 1e-4 + 4e-7 * exponent
