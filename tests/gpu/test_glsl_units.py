@@ -114,14 +114,14 @@ def test_reflect_direct_matches_float64(harness, lighting, material):
     gpu = harness.run(lighting, "reflect", n, l, v, material_uniforms(lighting, s.material))[:, :3]
     ref, moved = perturbation(lambda *x: direct(s, *x, np.ones(3), np.ones(3)), n, l, v, KAPPA * ULP)
     assert np.isfinite(gpu).all()
-    excess = np.abs(gpu - ref) / (1e-6 + 1e-4 * np.abs(ref) + moved)
+    tol = 1e-6 + 1e-4 * np.abs(ref) + moved
+    excess = np.abs(gpu - ref) / tol
     worst = int(np.argmax(excess.max(axis=1)))
     assert excess.max() <= 1.0, (excess.max(), n[worst], l[worst], v[worst], gpu[worst], ref[worst])
-    # The tolerance can fail: it rejects a result 0.1 % off on most lit cases (measured
-    # shares 0.70–1.0, but 0.006 for a metal at the roughness floor, all highlight), and a lobe
+    # The tolerance can fail: it rejects a result 0.1 % off (on a share of lit cases measured
+    # at 0.70–1.0, but 0.006 for a metal at the roughness floor, all highlight), and a lobe
     # with its exponent 1 % off wherever float32 can tell (1 ≤ n ≤ 1e4 and GGX below roughness
     # 1: excess 3.3–265; at n = 1e6, x^1.01n and x^n differ by less than float32 resolves).
-    tol = 1e-6 + 1e-4 * np.abs(ref) + moved
     assert (0.001 * np.abs(ref) > tol).any()
     if (lighting != "lambert" and 1 <= exponent <= 1e4) or (lighting == "ggx" and s.material.roughness < 1):
         wrong = s.model_copy(update={"material": s.material.model_copy(update={
