@@ -41,5 +41,16 @@ class ShadeplayError(Exception):
         return body
 
 
+def invalid(loc: Sequence[str | int], message: str) -> ShadeplayError:
+    """A 422 for the field at ``loc``, its dotted path leading the message ("scene.mesh: ...")."""
+    path = ".".join(str(p) for p in loc)
+    return ShadeplayError("validation_error", f"{path}: {message}" if path else message, loc=loc)
+
+
+def is_int(value: Any) -> bool:
+    """A JSON integer: Python's int, but not bool (which is an int to Python)."""
+    return isinstance(value, int) and not isinstance(value, bool)
+
+
 class RenderFailed(Exception):
     """A render process died or answered with an internal error (a bug, not input)."""

@@ -13,7 +13,7 @@ from server.api.body import read_json
 from server.api.deps import AssetsDep, PoolDep, SettingsDep
 from server.api.openapi import SCENE_REF, body, object_of
 from server.encode import encode_png
-from server.errors import ShadeplayError
+from server.errors import invalid, is_int
 from server.scene.baked import DEFAULT_BAKE_SIDE, MAX_BAKE_SIDE, MIN_BAKE_SIDE, baked_scene
 from server.scene.parse import parse_scene
 
@@ -34,9 +34,8 @@ BAKE_BODY = body(
 def _size(data: dict, settings) -> int:
     size = data.get("size", DEFAULT_BAKE_SIDE)
     top = min(MAX_BAKE_SIDE, settings.max_texture_side)
-    if not isinstance(size, int) or isinstance(size, bool) or not MIN_BAKE_SIDE <= size <= top:
-        raise ShadeplayError("validation_error", f"size: an integer from {MIN_BAKE_SIDE} to {top} (texels per side)",
-                             loc=["size"])
+    if not is_int(size) or not MIN_BAKE_SIDE <= size <= top:
+        raise invalid(["size"], f"an integer from {MIN_BAKE_SIDE} to {top} (texels per side)")
     return size
 
 
@@ -53,12 +52,12 @@ def _size(data: dict, settings) -> int:
 async def bake(request: Request, pool: PoolDep, settings: SettingsDep, assets: AssetsDep) -> Response:
     data = await read_json(request, settings.max_body_bytes)
     if not isinstance(data, dict):
-        raise ShadeplayError("validation_error", 'a bake request is a JSON object {"scene": {...}, "size": N}', loc=[])
+        raise invalid([], 'a bake request is a JSON object {"scene": {...}, "size": N}')
     unknown = sorted(set(data) - {"scene", "size"})
     if unknown:
-        raise ShadeplayError("validation_error", f"{unknown[0]}: unknown field; send scene and size", loc=[unknown[0]])
+        raise invalid([unknown[0]], "unknown field; send scene and size")
     if "scene" not in data:
-        raise ShadeplayError("validation_error", "scene: required", loc=["scene"])
+        raise invalid(["scene"], "required")
     size = _size(data, settings)
     scene = parse_scene(data["scene"], settings, prefix=("scene",), assets=assets)
     pixels, meta = await pool.bake(scene.model_dump(mode="json"), size)

@@ -12,8 +12,8 @@ from server.api.body import read_json
 from server.api.deps import AssetsDep, RenderDep, SettingsDep
 from server.api.openapi import SCENE_REF, body, object_of
 from server.encode import decode_png
-from server.errors import ShadeplayError
-from server.quality.grading import check_request, grade
+from server.errors import ShadeplayError, invalid
+from server.quality.grading import check_request, grade, tolerance_of
 from server.quality.metrics import compare
 from server.scene.parse import parse_scene
 
@@ -79,14 +79,12 @@ async def job(job_id: str, request: Request, settings: SettingsDep) -> dict:
 async def compare_route(request: Request, service: RenderDep, settings: SettingsDep, assets: AssetsDep) -> dict:
     body = await read_json(request, settings.max_body_bytes)
     if not isinstance(body, dict) or not {"a", "b"} <= set(body) or set(body) - {"a", "b", "tolerance"}:
-        raise ShadeplayError("validation_error", 'a comparison is {"a": scene, "b": scene, "tolerance": levels}', loc=[])
-    tolerance = body.get("tolerance", 2)
-    if isinstance(tolerance, bool) or not isinstance(tolerance, int) or not 0 <= tolerance <= 255:
-        raise ShadeplayError("validation_error", "tolerance: an integer 0 to 255", loc=["tolerance"])
+        raise invalid([], 'a comparison is {"a": scene, "b": scene, "tolerance": levels}')
+    tolerance = tolerance_of(body)
     a = parse_scene(body["a"], settings, prefix=("a",), assets=assets)
     b = parse_scene(body["b"], settings, prefix=("b",), assets=assets)
     if (a.width, a.height) != (b.width, b.height):
-        raise ShadeplayError("validation_error", "b: both scenes need the same width and height", loc=["b", "width"])
+        raise invalid(["b", "width"], "both scenes need the same width and height")
     pa, pb = await asyncio.gather(service.render(a), service.render(b))
     c = await asyncio.to_thread(compare, decode_png(pa.png), decode_png(pb.png), tolerance)
     return {"scores": c.scores(), "heatmap": c.heatmap_data_url(), "etags": [pa.etag, pb.etag]}

@@ -21,7 +21,7 @@ import numpy as np
 from scipy.ndimage import distance_transform_edt
 
 from server.assets.store import content_id
-from server.errors import ShadeplayError
+from server.errors import invalid
 from server.scene.schema import Scene
 from server.shading.features import FeatureKey, Stage
 
@@ -60,18 +60,16 @@ class BakeResult:
     timings_ms: dict[str, float] = field(default_factory=dict)
 
 
-def _bad_mesh(message: str) -> ShadeplayError:
-    return ShadeplayError("validation_error", f"scene.mesh: {message}", loc=["scene", "mesh"])
+def _bad_mesh(message: str):
+    return invalid(["scene", "mesh"], message)
 
 
 def bake(renderer, scene: Scene, size: int) -> BakeResult:
     """The scene's lighting as a size × size texture of its mesh's UV space."""
     if scene.shader is not None:
-        raise ShadeplayError("validation_error", "scene.shader: baking runs the built-in shading; leave the shader out",
-                             loc=["scene", "shader"])
+        raise invalid(["scene", "shader"], "baking runs the built-in shading; leave the shader out")
     if scene.lighting == "unlit":
-        raise ShadeplayError("validation_error", 'scene.lighting: an "unlit" scene has no light to bake',
-                             loc=["scene", "lighting"])
+        raise invalid(["scene", "lighting"], 'an "unlit" scene has no light to bake')
     with renderer.ctx:
         return _bake(renderer, scene, size)
 

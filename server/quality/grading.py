@@ -18,7 +18,7 @@ from typing import Any, Awaitable, Callable
 import numpy as np
 
 from server.encode import decode_png
-from server.errors import RenderFailed, ShadeplayError
+from server.errors import RenderFailed, ShadeplayError, invalid, is_int
 from server.quality.metrics import METRICS, compare, passes, reason
 from server.scene.parse import parse_scene
 
@@ -37,38 +37,40 @@ def overlay(base: Any, top: Any) -> Any:
     return copy.deepcopy(top)
 
 
-def _bad(message: str, loc: list) -> ShadeplayError:
-    return ShadeplayError("validation_error", f"{'.'.join(map(str, loc))}: {message}", loc=loc)
+def tolerance_of(body: dict) -> int:
+    """The request's "tolerance": 8-bit levels a pixel may differ by (default 2)."""
+    tolerance = body.get("tolerance", 2)
+    if not is_int(tolerance) or not 0 <= tolerance <= 255:
+        raise invalid(["tolerance"], "an integer number of 8-bit levels, 0 to 255")
+    return tolerance
 
 
 def check_request(body: Any, max_scenes: int = MAX_SCENES) -> dict:
     """The request's envelope (each scene is validated when it is graded)."""
     if not isinstance(body, dict):
-        raise _bad("a grade request is a JSON object", [])
+        raise invalid([], "a grade request is a JSON object")
     allowed = {"submission", "reference", "scenes", "metric", "threshold", "tolerance", "async"}
     for k in body:
         if k not in allowed:
-            raise _bad(f"unknown field; the fields are {', '.join(sorted(allowed))}", [k])
+            raise invalid([k], f"unknown field; the fields are {', '.join(sorted(allowed))}")
     for k in ("submission", "reference"):
         if not isinstance(body.get(k), dict):
-            raise _bad("required: an object of scene fields (or, for reference, {\"image\": id})", [k])
+            raise invalid([k], "required: an object of scene fields (or, for reference, {\"image\": id})")
     scenes = body.get("scenes", [{}])
     if not isinstance(scenes, list) or not scenes or not all(isinstance(s, dict) for s in scenes):
-        raise _bad("a list of 1 to 32 scene objects", ["scenes"])
+        raise invalid(["scenes"], "a list of 1 to 32 scene objects")
     if len(scenes) > max_scenes:
-        raise _bad(f"{len(scenes)} scenes is over the limit of {max_scenes} (SHADEPLAY_MAX_GRADE_SCENES)", ["scenes"])
+        raise invalid(["scenes"], f"{len(scenes)} scenes is over the limit of {max_scenes} (SHADEPLAY_MAX_GRADE_SCENES)")
     metric = body.get("metric", "flip")
     if metric not in METRICS:
-        raise _bad(f"one of {', '.join(METRICS)}", ["metric"])
+        raise invalid(["metric"], f"one of {', '.join(METRICS)}")
     threshold = body.get("threshold", DEFAULT_THRESHOLDS[metric])
     if isinstance(threshold, bool) or not isinstance(threshold, (int, float)) or threshold != threshold:
-        raise _bad("a number", ["threshold"])
-    tolerance = body.get("tolerance", 2)
-    if isinstance(tolerance, bool) or not isinstance(tolerance, int) or not 0 <= tolerance <= 255:
-        raise _bad("an integer number of 8-bit levels, 0 to 255", ["tolerance"])
+        raise invalid(["threshold"], "a number")
+    tolerance = tolerance_of(body)
     ref = body["reference"]
     if "images" in ref and (not isinstance(ref["images"], list) or len(ref["images"]) != len(scenes)):
-        raise _bad("one reference image id per scene", ["reference", "images"])
+        raise invalid(["reference", "images"], "one reference image id per scene")
     return {"submission": body["submission"], "reference": ref, "scenes": scenes, "metric": metric,
             "threshold": float(threshold), "tolerance": tolerance, "async": bool(body.get("async", False))}
 
@@ -88,9 +90,9 @@ async def grade(
             try:
                 meta = assets.meta(image_id)
             except ShadeplayError:
-                raise _bad(f"no asset {image_id!r}", ["reference", "image"]) from None
+                raise invalid(["reference", "image"], f"no asset {image_id!r}") from None
             if meta["kind"] != "image":
-                raise _bad(f"{image_id} is a {meta['kind']}, not an image", ["reference", "image"])
+                raise invalid(["reference", "image"], f"{image_id} is a {meta['kind']}, not an image")
             return assets.image(image_id)
         scene = parse_scene(overlay(base, ref_spec), settings, prefix=("scenes", index), assets=assets)
         return decode_png(await render(scene))

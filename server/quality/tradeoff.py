@@ -18,7 +18,7 @@ from typing import Any
 import numpy as np
 
 from server.encode import encode_png
-from server.errors import ShadeplayError
+from server.errors import ShadeplayError, invalid, is_int
 
 # Each knob: the scene fields it sets.  "tessellation" is the sphere's subdivisions;
 # "bake" N > 0 bakes the lighting into an N² map first (docs/bake.md) and times the
@@ -45,61 +45,56 @@ MAX_REPEATS = 9
 AREA_SAMPLES = 4  # the reference's points per pixel along each axis
 
 
-def _bad(message: str, loc: list) -> ShadeplayError:
-    return ShadeplayError("validation_error", f"{'.'.join(str(p) for p in loc)}: {message}", loc=loc)
-
-
 def check_request(body: Any, parse) -> dict:
     """{"scene": {...}, "knobs": {...}?, "repeats": 3?} -> a checked plan (422 otherwise).
     ``parse`` validates a scene dict (server.scene.parse.parse_scene with the limits)."""
     if not isinstance(body, dict):
-        raise _bad("a tradeoff request is a JSON object", [])
+        raise invalid([], "a tradeoff request is a JSON object")
     unknown = set(body) - {"scene", "knobs", "repeats"}
     if unknown:
-        raise _bad(f"unknown field {sorted(unknown)[0]!r}", [sorted(unknown)[0]])
+        raise invalid([sorted(unknown)[0]], f"unknown field {sorted(unknown)[0]!r}")
     scene_dict = body.get("scene", {})
     scene = parse(scene_dict, ("scene",))
     if scene.width * scene.height > MAX_PIXELS:
-        raise _bad(f"a sweep renders at most {MAX_PIXELS} pixels (256²); this scene has {scene.width * scene.height}", ["scene", "width"])
+        raise invalid(["scene", "width"], f"a sweep renders at most {MAX_PIXELS} pixels (256²); this scene has {scene.width * scene.height}")
     if getattr(scene.mesh, "primitive", None) != "sphere" or scene.shader is not None:
-        raise _bad("the trade is measured against the analytic float64 sphere: give a sphere mesh and no shader", ["scene", "mesh"])
+        raise invalid(["scene", "mesh"], "the trade is measured against the analytic float64 sphere: give a sphere mesh and no shader")
     if scene.material.diffuse_map or scene.material.normal_map or scene.material.bump_map:
-        raise _bad("textured scenes have no analytic reference here; leave the maps out", ["scene", "material"])
+        raise invalid(["scene", "material"], "textured scenes have no analytic reference here; leave the maps out")
     env = scene.environment
     if env is not None and env.cubemap != "builtin:sky":
-        raise _bad("the reference knows the environment builtin:sky only (as a function)", ["scene", "environment", "cubemap"])
+        raise invalid(["scene", "environment", "cubemap"], "the reference knows the environment builtin:sky only (as a function)")
     repeats = body.get("repeats", 3)
-    if not isinstance(repeats, int) or isinstance(repeats, bool) or not 1 <= repeats <= MAX_REPEATS:
-        raise _bad(f"repeats must be an integer from 1 to {MAX_REPEATS}", ["repeats"])
+    if not is_int(repeats) or not 1 <= repeats <= MAX_REPEATS:
+        raise invalid(["repeats"], f"repeats must be an integer from 1 to {MAX_REPEATS}")
     knobs = body.get("knobs")
     glossy = env is not None and env.reflect is not None and env.reflect.roughness > 0
     if knobs is None:
         knobs = dict(DEFAULT_GLOSSY_KNOBS if glossy else DEFAULT_KNOBS)
     if not isinstance(knobs, dict):
-        raise _bad("knobs is an object of knob -> list of values", ["knobs"])
+        raise invalid(["knobs"], "knobs is an object of knob -> list of values")
     for name, values in knobs.items():
         if name not in KNOBS:
-            raise _bad(f"unknown knob {name!r}; known: {', '.join(KNOBS)}", ["knobs", name])
+            raise invalid(["knobs", name], f"unknown knob {name!r}; known: {', '.join(KNOBS)}")
         if not isinstance(values, list) or not values or len(values) > 16:
-            raise _bad("a knob takes a list of 1 to 16 values", ["knobs", name])
-        if name == "environment" and any(v != "prefiltered" and not (isinstance(v, int) and not isinstance(v, bool) and 1 <= v <= MAX_SWEEP_SAMPLES) for v in values):
-            raise _bad(f'environment values are "prefiltered" or a sample count from 1 to {MAX_SWEEP_SAMPLES}', ["knobs", name])
-        if name == "bake" and any(not (isinstance(v, int) and not isinstance(v, bool) and (v == 0 or 16 <= v <= MAX_SWEEP_BAKE)) for v in values):
-            raise _bad(f"bake values are 0 (live lighting) or a map side from 16 to {MAX_SWEEP_BAKE}", ["knobs", name])
+            raise invalid(["knobs", name], "a knob takes a list of 1 to 16 values")
+        if name == "environment" and any(v != "prefiltered" and not (is_int(v) and 1 <= v <= MAX_SWEEP_SAMPLES) for v in values):
+            raise invalid(["knobs", name], f'environment values are "prefiltered" or a sample count from 1 to {MAX_SWEEP_SAMPLES}')
+        if name == "bake" and any(not (is_int(v) and (v == 0 or 16 <= v <= MAX_SWEEP_BAKE)) for v in values):
+            raise invalid(["knobs", name], f"bake values are 0 (live lighting) or a map side from 16 to {MAX_SWEEP_BAKE}")
     count = 1
     for values in knobs.values():
         count *= len(values)
     if count > MAX_POINTS:
-        raise _bad(f"the knobs make {count} settings, over the limit of {MAX_POINTS}", ["knobs"])
+        raise invalid(["knobs"], f"the knobs make {count} settings, over the limit of {MAX_POINTS}")
     points = []
     for combo in itertools.product(*knobs.values()):
         settings = dict(zip(knobs.keys(), combo))
         patched = apply(scene_dict, settings)
-        loc = ["knobs"]
         try:
             parse(patched, ("knobs",))
         except ShadeplayError as exc:
-            raise _bad(f"the setting {settings} gives an invalid scene: {exc.message}", loc) from None
+            raise invalid(["knobs"], f"the setting {settings} gives an invalid scene: {exc.message}") from None
         points.append({"settings": settings, "scene": patched})
     return {"scene": scene_dict, "points": points, "repeats": repeats}
 

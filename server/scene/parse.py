@@ -14,7 +14,7 @@ from typing import Any
 from pydantic import ValidationError
 
 from server.config import Settings, get_settings
-from server.errors import ShadeplayError
+from server.errors import ShadeplayError, invalid
 from server.scene.presets import MATERIAL_PRESETS
 from server.scene.schema import (
     LECTURE_TOON_TABLE,
@@ -90,10 +90,6 @@ def parse_scene(data: Any, settings: Settings | None = None, *, prefix: tuple = 
     return canonical(scene)
 
 
-def _asset_error(loc: list, message: str) -> ShadeplayError:
-    return ShadeplayError("validation_error", f"{'.'.join(str(p) for p in loc)}: {message}", loc=loc)
-
-
 def check_assets(scene: Scene, assets, prefix: tuple = ()) -> None:
     """Every id exists and is of the right kind; textures need UVs and per-fragment shading."""
     pre = list(prefix)
@@ -102,9 +98,9 @@ def check_assets(scene: Scene, assets, prefix: tuple = ()) -> None:
         try:
             meta = assets.meta(asset_id)
         except ShadeplayError:
-            raise _asset_error(loc, f"no asset {asset_id!r}; upload it to POST /v1/assets first") from None
+            raise invalid(loc, f"no asset {asset_id!r}; upload it to POST /v1/assets first") from None
         if meta["kind"] != kind:
-            raise _asset_error(loc, f"{asset_id} is a {meta['kind']}, not a {kind}")
+            raise invalid(loc, f"{asset_id} is a {meta['kind']}, not a {kind}")
         return meta
 
     has_uvs = True
@@ -121,9 +117,9 @@ def check_assets(scene: Scene, assets, prefix: tuple = ()) -> None:
         loc = pre + ["material"] + field
         meta_of(asset_id, loc, "image")
         if not has_uvs:
-            raise _asset_error(loc, "the mesh has no UVs to map a texture by")
+            raise invalid(loc, "the mesh has no UVs to map a texture by")
         if scene.shading != "phong":
-            raise _asset_error(loc, f'textures are sampled per fragment: they need shading "phong", not "{scene.shading}"')
+            raise invalid(loc, f'textures are sampled per fragment: they need shading "phong", not "{scene.shading}"')
     if scene.environment is not None:
         meta_of(scene.environment.cubemap, pre + ["environment", "cubemap"], "cubemap")
 
