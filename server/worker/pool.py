@@ -149,6 +149,8 @@ class WorkerPool:
         return max(1, math.ceil((self.waiting + 1) / self.size * self._job_s))
 
     async def _call(self, message: tuple, timeout_s: float | None = None) -> tuple[tuple, float]:
+        """A job on the next idle render process: its reply and the ms it queued.  An
+        ("error", ...) reply is raised here, as the project error or RenderFailed."""
         timeout_s = timeout_s or self.render_timeout_s
         if self._idle is None or self._closing:
             raise ShadeplayError("not_ready", "the service is starting or stopping", status=503, headers={"Retry-After": "1"})
@@ -192,28 +194,24 @@ class WorkerPool:
             raise RenderFailed("the render process died while rendering; it has been replaced") from None
         self._job_s = 0.8 * self._job_s + 0.2 * (time.perf_counter() - t1)
         self._idle.put_nowait(worker)
+        if reply[0] == "error":
+            _raise(reply)
         return reply, (t1 - t0) * 1e3
 
     async def render(self, scene_dict: dict, debug: dict | None = None) -> RenderOutput:
         reply, queue_ms = await self._call(("render", scene_dict, debug))
-        if reply[0] == "ok":
-            self.rendered += 1
-            return RenderOutput(reply[1], reply[2], queue_ms)
-        _raise(reply)
+        self.rendered += 1
+        return RenderOutput(reply[1], reply[2], queue_ms)
 
     async def tradeoff(self, plan: dict, timeout_s: float) -> dict:
         """A whole sweep on one render process, so that its times compare."""
         reply, _ = await self._call(("tradeoff", plan), timeout_s)
-        if reply[0] == "ok":
-            return reply[1]
-        _raise(reply)
+        return reply[1]
 
     async def bake(self, scene_dict: dict, size: int) -> tuple:
         """The scene's lighting as a size² map of its UVs: (pixels, meta)."""
         reply, _ = await self._call(("bake", scene_dict, size))
-        if reply[0] == "ok":
-            return reply[1], reply[2]
-        _raise(reply)
+        return reply[1], reply[2]
 
     async def info(self) -> dict:
         reply, _ = await self._call(("info",))

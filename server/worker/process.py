@@ -4,7 +4,7 @@ Messages in:  ("render", scene_dict, debug | None) · ("tradeoff", plan) · ("ba
               · ("info",) · ("stop",)
 Messages out: ("ready", gl_info) once, then per job
               ("ok", png_bytes, meta) · ("ok", answer) · ("ok", pixels, meta) · ("info", gl_info)
-              · ("error", type, message)
+              · ("error", type, message, errors, loc)
 
 The render process never parses HTTP; the web process never touches GL.
 """
@@ -17,6 +17,8 @@ import signal
 import time
 import traceback
 from multiprocessing.connection import Connection
+
+from server.errors import ShadeplayError
 
 
 def _rss_bytes() -> int | None:
@@ -45,15 +47,47 @@ def _bake(renderer, scene_dict: dict, size: int) -> tuple:
     return result.pixels, meta
 
 
+def _render(renderer, scene_dict: dict) -> tuple:
+    from server.encode import encode_png
+    from server.scene.schema import Scene
+
+    scene = Scene.model_validate(scene_dict)
+    result = renderer.render(scene)
+    t = time.perf_counter()
+    png = encode_png(result.channels(scene.quality.png_bits))
+    timings = dict(result.timings_ms, encode=(time.perf_counter() - t) * 1e3)
+    meta = {
+        "timings_ms": timings,
+        "compiled": result.compiled,
+        "key": result.key.to_dict(),
+        "samples": result.samples,
+        "faces": result.face_count,
+        "pixels_per_triangle": round(result.pixels_per_triangle, 3),
+        "warnings": result.warnings,
+        "programs_compiled": renderer.programs.compiles,
+        "program_hits": renderer.programs.hits,
+    }
+    return png, meta
+
+
+def _answer(conn: Connection, log: logging.Logger, kind: str, job) -> None:
+    """Send job()'s reply; the project error as ("error", type, message, errors, loc), and
+    anything else as an internal error, logged here (the web process sees no traceback)."""
+    try:
+        conn.send(job())
+    except ShadeplayError as exc:
+        conn.send(("error", exc.type, exc.message, exc.errors, exc.loc))
+    except Exception:
+        log.error("%s failed:\n%s", kind, traceback.format_exc())
+        conn.send(("error", "internal_error", "the render process failed; see the service log"))
+
+
 def worker_main(conn: Connection, config: dict | None = None) -> None:
     # Imported here so that the web process, which imports this module to spawn it,
     # never loads the GL stack.
     from server.assets.library import Assets
     from server.assets.store import AssetStore
-    from server.encode import encode_png
-    from server.errors import ShadeplayError
     from server.gpu.renderer import Renderer
-    from server.scene.schema import Scene
 
     log = logging.getLogger("shadeplay.worker")
     try:
@@ -74,49 +108,18 @@ def worker_main(conn: Connection, config: dict | None = None) -> None:
             return
         if kind == "info":
             conn.send(("info", dict(renderer.info, resources=renderer.resources(), rss_bytes=_rss_bytes())))
-            continue
-        if kind in ("tradeoff", "bake"):
-            try:
-                if kind == "tradeoff":
-                    conn.send(("ok", _tradeoff(renderer, message[1], assets)))
-                else:
-                    conn.send(("ok", *_bake(renderer, message[1], message[2])))
-            except ShadeplayError as exc:
-                conn.send(("error", exc.type, exc.message, exc.errors, exc.loc))
-            except Exception:
-                log.error("%s failed:\n%s", kind, traceback.format_exc())
-                conn.send(("error", "internal_error", "the render process failed; see the service log"))
-            continue
-        if kind != "render":
+        elif kind == "tradeoff":
+            _answer(conn, log, kind, lambda: ("ok", _tradeoff(renderer, message[1], assets)))
+        elif kind == "bake":
+            _answer(conn, log, kind, lambda: ("ok", *_bake(renderer, message[1], message[2])))
+        elif kind == "render":
+            debug = message[2] if len(message) > 2 else None
+            if debug:
+                # Test-only hooks; the web process sends them only when SHADEPLAY_TEST_HOOKS is on.
+                if debug.get("crash"):
+                    os.kill(os.getpid(), signal.SIGKILL)
+                if debug.get("sleep_s"):
+                    time.sleep(float(debug["sleep_s"]))
+            _answer(conn, log, kind, lambda: ("ok", *_render(renderer, message[1])))
+        else:
             conn.send(("error", "internal_error", f"unknown job {kind!r}"))
-            continue
-        debug = message[2] if len(message) > 2 else None
-        if debug:
-            # Test-only hooks; the web process sends them only when SHADEPLAY_TEST_HOOKS is on.
-            if debug.get("crash"):
-                os.kill(os.getpid(), signal.SIGKILL)
-            if debug.get("sleep_s"):
-                time.sleep(float(debug["sleep_s"]))
-        try:
-            scene = Scene.model_validate(message[1])
-            result = renderer.render(scene)
-            t = time.perf_counter()
-            png = encode_png(result.channels(scene.quality.png_bits))
-            timings = dict(result.timings_ms, encode=(time.perf_counter() - t) * 1e3)
-            meta = {
-                "timings_ms": timings,
-                "compiled": result.compiled,
-                "key": result.key.to_dict(),
-                "samples": result.samples,
-                "faces": result.face_count,
-                "pixels_per_triangle": round(result.pixels_per_triangle, 3),
-                "warnings": result.warnings,
-                "programs_compiled": renderer.programs.compiles,
-                "program_hits": renderer.programs.hits,
-            }
-            conn.send(("ok", png, meta))
-        except ShadeplayError as exc:
-            conn.send(("error", exc.type, exc.message, exc.errors, exc.loc))
-        except Exception:
-            log.error("render failed:\n%s", traceback.format_exc())
-            conn.send(("error", "internal_error", "the render process failed; see the service log"))
