@@ -50,12 +50,12 @@ def _worker_state():
 
 
 def render_job(scene_dict: dict) -> bytes:
-    """One scene (already validated by the web process) -> PNG bytes."""
-    from server.encode import encode_png
+    """One scene (already validated by the web process) -> PNG bytes, at its png_bits."""
     from server.scene.schema import Scene
 
     _, _, renderer = _worker_state()
-    return encode_png(renderer.render(Scene.model_validate(scene_dict)).pixels)
+    scene = Scene.model_validate(scene_dict)
+    return renderer.render(scene).png(scene.quality.png_bits)
 
 
 def grade_job(request: dict) -> dict:

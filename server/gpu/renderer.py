@@ -14,6 +14,7 @@ from dataclasses import dataclass, field
 import moderngl
 import numpy as np
 
+from server.encode import encode_png
 from server.gpu.context import create_context, gl_info
 from server.gpu.depth import FloatDepthFramebuffer, reversed_z_clip
 from server.gpu.meshes import MeshCache
@@ -66,6 +67,10 @@ class RenderResult:
             return self.pixels
         source = self.linear if self.linear is not None else self.pixels / 255.0
         return np.round(np.clip(source, 0.0, 1.0) * 65535.0).astype(np.uint16)
+
+    def png(self, bits: int) -> bytes:
+        """The PNG a scene asks for (quality.png_bits: 8 or 16 bits per channel)."""
+        return encode_png(self.channels(bits))
 
 
 class _Targets:

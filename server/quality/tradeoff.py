@@ -17,7 +17,6 @@ from typing import Any
 
 import numpy as np
 
-from server.encode import encode_png
 from server.errors import ShadeplayError, invalid, is_int
 
 # Each knob: the scene fields it sets.  "tessellation" is the sphere's subdivisions;
@@ -177,7 +176,7 @@ def measure(renderer, plan: dict, parse) -> dict:
         for _ in range(plan["repeats"]):
             t = time.perf_counter()
             result = renderer.render(scene)
-            encode_png(result.channels(scene.quality.png_bits))
+            result.png(scene.quality.png_bits)
             times.append((time.perf_counter() - t) * 1e3)
         image = result.linear if result.linear is not None else result.pixels / 255.0
         d = np.abs(image.astype(np.float64) - truth) * 255.0

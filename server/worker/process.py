@@ -48,13 +48,12 @@ def _bake(renderer, scene_dict: dict, size: int) -> tuple:
 
 
 def _render(renderer, scene_dict: dict) -> tuple:
-    from server.encode import encode_png
     from server.scene.schema import Scene
 
     scene = Scene.model_validate(scene_dict)
     result = renderer.render(scene)
     t = time.perf_counter()
-    png = encode_png(result.channels(scene.quality.png_bits))
+    png = result.png(scene.quality.png_bits)
     timings = dict(result.timings_ms, encode=(time.perf_counter() - t) * 1e3)
     meta = {
         "timings_ms": timings,

@@ -75,11 +75,12 @@ def test_async_grade_goes_through_the_queue(env):
 
 
 def test_batch_renders_go_through_the_queue(env):
-    scenes = [{"width": 40, "height": 30}, {"width": -1}, {"width": 32, "height": 32, "lighting": "phong"}]
+    scenes = [{"width": 40, "height": 30}, {"width": -1}, {"width": 32, "height": 32, "lighting": "phong"},
+              {"width": 24, "height": 24, "quality": {"precision": "rgba16f", "png_bits": 16}}]
     r = env.post("/v1/render/batch", json={"scenes": scenes})
     assert r.status_code == 200
     zf = zipfile.ZipFile(io.BytesIO(r.content))
     manifest = json.loads(zf.read("manifest.json"))
-    assert [e["status"] for e in manifest["results"]] == [200, 422, 200]
-    for i in (0, 2):  # the queue workers' PNGs are the service's own, byte for byte
+    assert [e["status"] for e in manifest["results"]] == [200, 422, 200, 200]
+    for i in (0, 2, 3):  # the queue workers' PNGs are the service's own, byte for byte (16-bit too)
         assert zf.read(f"{i:03d}.png") == env.post("/v1/render", json=scenes[i]).content
