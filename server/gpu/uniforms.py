@@ -125,14 +125,6 @@ def scene_uniforms(scene: Scene) -> dict[str, object]:
             u["u_env_lobe_exponent"] = lobe_exponent(env.reflect.roughness)
             u["u_env_samples"] = scene.quality.environment_samples
 
-    if scene.shader is not None:
-        # A student's shader reads the classic material and loops over the light counts.
-        u["u_material.diffuse"] = m.diffuse
-        u["u_material.specular"] = m.specular
-        u["u_material.shininess"] = m.shininess
-        for kind in ("directional", "point", "spot"):
-            u[f"u_num_{kind}_lights"] = sum(light.type == kind for light in scene.lights)
-
     counts = {"directional": 0, "point": 0, "spot": 0}
     for light in scene.lights:
         kind = light.type
@@ -152,6 +144,10 @@ def scene_uniforms(scene: Scene) -> dict[str, object]:
             u[f"{name}.cos_cutoff"] = math.cos(math.radians(light.cutoff_deg))
             u[f"{name}.sin_cutoff"] = math.sin(math.radians(light.cutoff_deg))
             u[f"{name}.exponent"] = light.exponent
+    if scene.shader is not None:
+        # A student's shader reads the classic material and loops over the light counts.
+        u.update(material_uniforms("phong", m))
+        u.update({f"u_num_{kind}_lights": n for kind, n in counts.items()})
     return u
 
 
