@@ -33,21 +33,15 @@ def spot_factor(minus_l_dot_d: np.ndarray, cutoff_deg: float, exponent: float) -
 
 
 def specular(lighting: str, n: np.ndarray, l: np.ndarray, v: np.ndarray, shininess: float) -> np.ndarray:
+    """The lecture's highlight, nothing where N·L ≤ 0 (L = −V: −N stands in for H, as in the
+    shaders: no highlight)."""
     n_dot_l = _dot(n, l)
     if lighting == "lambert":
         return np.zeros(n_dot_l.shape)
-    if lighting == "phong":
-        r = 2.0 * n_dot_l[..., None] * n - l
-        base = np.maximum(_dot(r, v), 0.0)
-    elif lighting == "blinn_phong":
-        h = l + v
-        length = np.linalg.norm(h, axis=-1, keepdims=True)
-        # L = −V leaves no half vector; −N stands in (as the shaders do): no highlight.
-        h = np.where(length > 0, h / np.where(length > 0, length, 1.0), -n)
-        base = np.maximum(_dot(n, h), 0.0)
-    else:
+    lobes = {"phong": phong_lobe, "blinn_phong": blinn_lobe}
+    if lighting not in lobes:
         raise ValueError(f"no reference for lighting {lighting!r}")
-    return np.where(n_dot_l > 0.0, np.power(base, shininess), 0.0)
+    return np.where(n_dot_l > 0.0, lobes[lighting](n, l, v, shininess), 0.0)
 
 
 def direct(scene, n, l, v, idif, ispec, albedo=None) -> np.ndarray:
