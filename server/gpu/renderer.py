@@ -61,12 +61,16 @@ class RenderResult:
             return self.alpha.astype(np.float64) / 255.0
         return self.alpha.astype(np.float64)
 
+    @property
+    def color(self) -> np.ndarray:
+        """(H, W, 3) in [0, 1], as exact as the render has it: the float image, else the 8 bits."""
+        return self.linear if self.linear is not None else self.pixels / 255.0
+
     def channels(self, bits: int) -> np.ndarray:
         """The image at 8 or 16 bits per channel: round((2^bits − 1) · c)."""
         if bits == 8:
             return self.pixels
-        source = self.linear if self.linear is not None else self.pixels / 255.0
-        return np.round(np.clip(source, 0.0, 1.0) * 65535.0).astype(np.uint16)
+        return np.round(np.clip(self.color, 0.0, 1.0) * 65535.0).astype(np.uint16)
 
     def png(self, bits: int) -> bytes:
         """The PNG a scene asks for (quality.png_bits: 8 or 16 bits per channel)."""
@@ -137,12 +141,14 @@ class Renderer:
         }
 
     def _forget_program(self, key) -> None:
-        for stale in [k for k in self._vaos if k[0] == key]:
-            self._vaos.pop(stale).release()
+        self._forget_vertex_arrays(0, key)
 
     def _forget_mesh(self, mesh_key) -> None:
-        """A mesh evicted from the mesh cache takes its vertex arrays with it."""
-        for stale in [k for k in self._vaos if k[1] == mesh_key]:
+        self._forget_vertex_arrays(1, mesh_key)
+
+    def _forget_vertex_arrays(self, part: int, key) -> None:
+        """An evicted program or mesh takes its vertex arrays, keyed (program, mesh), along."""
+        for stale in [k for k in self._vaos if k[part] == key]:
             self._vaos.pop(stale).release()
 
     def write_scene(self, scene: Scene, key: FeatureKey, program) -> dict[str, object]:

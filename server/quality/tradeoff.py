@@ -178,8 +178,7 @@ def measure(renderer, plan: dict, parse) -> dict:
             result = renderer.render(scene)
             result.png(scene.quality.png_bits)
             times.append((time.perf_counter() - t) * 1e3)
-        image = result.linear if result.linear is not None else result.pixels / 255.0
-        d = np.abs(image.astype(np.float64) - truth) * 255.0
+        d = np.abs(result.color.astype(np.float64) - truth) * 255.0
         out.append({
             "settings": point["settings"],
             "scene": shown,
