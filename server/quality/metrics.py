@@ -53,7 +53,6 @@ def _round(x: float, digits: int = 6) -> float:
 
 def compare(reference: np.ndarray, test: np.ndarray, tolerance: int = 2) -> Comparison:
     """``reference``, ``test``: (H, W, 3) uint8 of the same shape."""
-    import flip_evaluator
     from skimage.metrics import structural_similarity
 
     if reference.shape != test.shape:
@@ -63,16 +62,14 @@ def compare(reference: np.ndarray, test: np.ndarray, tolerance: int = 2) -> Comp
     diff = np.abs(reference.astype(np.int16) - test.astype(np.int16)).max(axis=-1)
     mse = float(np.mean((ref - tst) ** 2))
     psnr = PSNR_IDENTICAL_DB if mse == 0 else min(PSNR_IDENTICAL_DB, 10 * math.log10(1.0 / mse))
-    error_map, flip_mean, _ = flip_evaluator.evaluate(
-        np.ascontiguousarray(ref, dtype=np.float32), np.ascontiguousarray(tst, dtype=np.float32), "LDR"
-    )
+    error_map, mean_flip = _flip(ref, tst)
     ssim = _ssim(ref, tst, structural_similarity)
     worst = np.unravel_index(int(np.argmax(diff)), diff.shape)
-    heat = np.clip(np.asarray(error_map) * 255.0 + 0.5, 0, 255).astype(np.uint8)
+    heat = np.clip(error_map * 255.0 + 0.5, 0, 255).astype(np.uint8)
     buf = io.BytesIO()
     Image.fromarray(heat[..., :3]).save(buf, format="PNG", compress_level=6)
     return Comparison(
-        flip=_round(float(flip_mean)),
+        flip=_round(mean_flip),
         psnr=_round(psnr),
         max_abs=int(diff.max()),
         over_tolerance_pct=_round(100.0 * float(np.mean(diff > tolerance))),
@@ -82,14 +79,19 @@ def compare(reference: np.ndarray, test: np.ndarray, tolerance: int = 2) -> Comp
     )
 
 
-def flip_mean(reference: np.ndarray, test: np.ndarray) -> float:
-    """Mean FLIP alone (no heatmap, no other metrics), for sweeps of many images."""
+def _flip(reference: np.ndarray, test: np.ndarray) -> tuple[np.ndarray, float]:
+    """LDR FLIP of two images in [0, 1]: its error map and its mean."""
     import flip_evaluator
 
-    _, mean, _ = flip_evaluator.evaluate(
-        np.ascontiguousarray(reference / 255.0, dtype=np.float32), np.ascontiguousarray(test / 255.0, dtype=np.float32), "LDR"
+    error_map, mean, _ = flip_evaluator.evaluate(
+        np.ascontiguousarray(reference, dtype=np.float32), np.ascontiguousarray(test, dtype=np.float32), "LDR"
     )
-    return float(mean)
+    return np.asarray(error_map), float(mean)
+
+
+def flip_mean(reference: np.ndarray, test: np.ndarray) -> float:
+    """Mean FLIP alone (no heatmap, no other metrics) of two 8-bit images, for sweeps."""
+    return _flip(reference / 255.0, test / 255.0)[1]
 
 
 def _ssim(ref: np.ndarray, tst: np.ndarray, structural_similarity) -> float:
