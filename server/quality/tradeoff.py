@@ -103,16 +103,12 @@ def apply(scene_dict: dict, settings: dict) -> dict:
     out = {k: (dict(v) if isinstance(v, dict) else v) for k, v in scene_dict.items()}
     quality = dict(out.get("quality", {}))
     for name, value in settings.items():
-        if name == "msaa":
-            out["msaa"] = value
-        elif name == "shading":
-            out["shading"] = value
+        if name in ("msaa", "shading"):
+            out[name] = value
+        elif name in ("supersample", "precision"):
+            quality[name] = value
         elif name == "tessellation":
             out["mesh"] = {"primitive": "sphere", "subdivisions": value}
-        elif name == "supersample":
-            quality["supersample"] = value
-        elif name == "precision":
-            quality["precision"] = value
         elif name == "bake":
             pass  # measure() bakes the scene as the other knobs leave it
         elif name == "environment":
