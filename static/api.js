@@ -9,38 +9,37 @@ export class ApiError extends Error {
   }
 }
 
+// The response, or its error as an ApiError (a body that is not JSON, say from a proxy,
+// becomes an "http_error").
+async function checked(response) {
+  if (response.ok) return response;
+  let payload;
+  try {
+    payload = await response.json();
+  } catch {
+    payload = { type: "http_error", message: `HTTP ${response.status}` };
+  }
+  throw new ApiError(payload, response.status);
+}
+
 export async function postJson(path, body, signal) {
-  const response = await fetch(path, {
+  return checked(await fetch(path, {
     method: "POST",
     headers: { "Content-Type": "application/json" },
     body: JSON.stringify(body),
     signal,
-  });
-  if (!response.ok) {
-    let payload;
-    try {
-      payload = await response.json();
-    } catch {
-      payload = { type: "http_error", message: `HTTP ${response.status}` };
-    }
-    throw new ApiError(payload, response.status);
-  }
-  return response;
+  }));
 }
 
 export async function getJson(path) {
-  const response = await fetch(path);
-  if (!response.ok) throw new ApiError(await response.json(), response.status);
-  return response.json();
+  return (await checked(await fetch(path))).json();
 }
 
 export async function uploadAsset(file, kind) {
   const form = new FormData();
   form.append("file", file);
   if (kind) form.append("kind", kind);
-  const response = await fetch("/v1/assets", { method: "POST", body: form });
-  if (!response.ok) throw new ApiError(await response.json(), response.status);
-  return response.json();
+  return (await checked(await fetch("/v1/assets", { method: "POST", body: form }))).json();
 }
 
 // "draw;dur=3.1, encode;dur=2.0" -> {draw: 3.1, encode: 2.0}

@@ -1,6 +1,6 @@
 // The playground: every knob of the scene, rendered live by the service.
 import { ApiError, getJson, postJson, parseServerTiming, uploadAsset } from "./api.js";
-import { DEFAULT_SCENE, SceneForm } from "./form.js";
+import { DEFAULT_SCENE, LIGHTING_MODELS, SHADINGS, SceneForm } from "./form.js";
 import { orbit, zoom } from "./camera.js";
 import { plotTradeoff } from "./plots.js";
 
@@ -146,7 +146,7 @@ async function compareVariants() {
 
 function fillCompareChoices() {
   const field = $("compare-field").value;
-  const choices = field === "shading" ? ["flat", "gouraud", "phong"] : ["lambert", "phong", "blinn_phong", "cel", "normalized_phong", "normalized_blinn_phong", "ggx", "unlit"];
+  const choices = field === "shading" ? SHADINGS : LIGHTING_MODELS;
   for (const [id, pick] of [["compare-a", field === "shading" ? "gouraud" : "phong"], ["compare-b", field === "shading" ? "phong" : "blinn_phong"]]) {
     $(id).replaceChildren(...choices.map((c) => { const o = document.createElement("option"); o.value = c; o.textContent = c; o.selected = c === pick; return o; }));
   }

@@ -5,6 +5,10 @@ import { getPath, setPath, locKey, toHex, fromHex } from "./scene-path.js";
 import { plotAttenuation, plotSpot } from "./plots.js";
 
 // SCENE.md's defaults, and docs/scene.md's for what it leaves open.
+// The scene contract's shading frequencies and lighting models (docs/scene.md).
+export const SHADINGS = ["flat", "gouraud", "phong"];
+export const LIGHTING_MODELS = ["lambert", "phong", "blinn_phong", "cel", "normalized_phong", "normalized_blinn_phong", "ggx", "unlit"];
+
 export const LIGHT_DEFAULTS = {
   directional: { type: "directional", direction: [-1, -1, -1], ambient: [0, 0, 0], diffuse: [1, 1, 1], specular: [1, 1, 1] },
   point: { type: "point", position: [100, 100, 100], ambient: [0, 0, 0], diffuse: [1, 1, 1], specular: [1, 1, 1],
@@ -308,8 +312,8 @@ export class SceneForm {
   variantSection() {
     const lighting = this.value(["lighting"], "blinn_phong");
     const parts = [
-      this.select(["shading"], "Shading", ["flat", "gouraud", "phong"], { fallback: "phong" }),
-      this.select(["lighting"], "Lighting model", ["lambert", "phong", "blinn_phong", "cel", "normalized_phong", "normalized_blinn_phong", "ggx", "unlit"], {
+      this.select(["shading"], "Shading", SHADINGS, { fallback: "phong" }),
+      this.select(["lighting"], "Lighting model", LIGHTING_MODELS, {
         fallback: "blinn_phong",
         onPick: (v) => {
           const scene = this.getScene();
