@@ -20,7 +20,7 @@ import numpy as np
 from server.encode import decode_png
 from server.errors import RenderFailed, ShadeplayError, invalid, is_int
 from server.quality.metrics import METRICS, compare, passes, reason
-from server.scene.parse import parse_scene
+from server.scene.parse import asset_meta, parse_scene
 
 MAX_SCENES = 32
 # Chosen from the measured margins of the student-mistake corpus (docs/autograding.md).
@@ -87,12 +87,7 @@ async def grade(
     async def reference_pixels(index: int, base: dict) -> np.ndarray:
         image_id = ref_spec.get("image") or (ref_spec.get("images") or [None] * (index + 1))[index]
         if image_id:
-            try:
-                meta = assets.meta(image_id)
-            except ShadeplayError:
-                raise invalid(["reference", "image"], f"no asset {image_id!r}") from None
-            if meta["kind"] != "image":
-                raise invalid(["reference", "image"], f"{image_id} is a {meta['kind']}, not an image")
+            asset_meta(assets, image_id, "image", ["reference", "image"])
             return assets.image(image_id)
         scene = parse_scene(overlay(base, ref_spec), settings, prefix=("scenes", index), assets=assets)
         return decode_png(await render(scene))

@@ -90,22 +90,28 @@ def parse_scene(data: Any, settings: Settings | None = None, *, prefix: tuple = 
     return canonical(scene)
 
 
+def _a(noun: str) -> str:
+    return ("an " if noun[0] in "aeiou" else "a ") + noun
+
+
+def asset_meta(assets, asset_id: str, kind: str, loc: list) -> dict:
+    """The metadata of the asset a request names at ``loc``, which must exist and be a ``kind``."""
+    try:
+        meta = assets.meta(asset_id)
+    except ShadeplayError:
+        raise invalid(loc, f"no asset {asset_id!r}; upload it to POST /v1/assets first") from None
+    if meta["kind"] != kind:
+        raise invalid(loc, f"{asset_id} is {_a(meta['kind'])}, not {_a(kind)}")
+    return meta
+
+
 def check_assets(scene: Scene, assets, prefix: tuple = ()) -> None:
     """Every id exists and is of the right kind; textures need UVs and per-fragment shading."""
     pre = list(prefix)
 
-    def meta_of(asset_id: str, loc: list, kind: str) -> dict:
-        try:
-            meta = assets.meta(asset_id)
-        except ShadeplayError:
-            raise invalid(loc, f"no asset {asset_id!r}; upload it to POST /v1/assets first") from None
-        if meta["kind"] != kind:
-            raise invalid(loc, f"{asset_id} is a {meta['kind']}, not a {kind}")
-        return meta
-
     has_uvs = True
     if isinstance(scene.mesh, AssetMesh):
-        has_uvs = bool(meta_of(scene.mesh.asset, pre + ["mesh", "asset"], "mesh").get("has_uvs"))
+        has_uvs = bool(asset_meta(assets, scene.mesh.asset, "mesh", pre + ["mesh", "asset"]).get("has_uvs"))
     m = scene.material
     for field, asset_id in (
         (["diffuse_map"], m.diffuse_map),
@@ -115,13 +121,13 @@ def check_assets(scene: Scene, assets, prefix: tuple = ()) -> None:
         if asset_id is None:
             continue
         loc = pre + ["material"] + field
-        meta_of(asset_id, loc, "image")
+        asset_meta(assets, asset_id, "image", loc)
         if not has_uvs:
             raise invalid(loc, "the mesh has no UVs to map a texture by")
         if scene.shading != "phong":
             raise invalid(loc, f'textures are sampled per fragment: they need shading "phong", not "{scene.shading}"')
     if scene.environment is not None:
-        meta_of(scene.environment.cubemap, pre + ["environment", "cubemap"], "cubemap")
+        asset_meta(assets, scene.environment.cubemap, "cubemap", pre + ["environment", "cubemap"])
 
 
 def resolve_material(material: Material) -> Material:
