@@ -11,7 +11,8 @@ from server.api.deps import AssetsDep, SettingsDep
 from server.api.openapi import body
 from server.assets import builtin
 from server.assets.ingest import CUBE_FACES, IMAGE_FORMATS, MESH_FORMATS, extension, read_cubemap_faces, read_image, read_mesh, split_cross
-from server.errors import ShadeplayError
+from server.assets.store import cubemap_asset, image_asset
+from server.errors import ShadeplayError, invalid
 
 router = APIRouter(tags=["assets"])
 
@@ -55,41 +56,30 @@ async def upload(request: Request, assets: AssetsDep, settings: SettingsDep) -> 
     files = {k: v for k, v in form.multi_items() if isinstance(v, UploadFile)}
     kind = form.get("kind")
     if kind is not None and kind not in ("mesh", "image", "cubemap"):
-        raise ShadeplayError("validation_error", "kind: one of mesh, image, cubemap", loc=["kind"])
+        raise invalid(["kind"], "one of mesh, image, cubemap")
     side = settings.max_texture_side
     unexpected = sorted(set(files) - set(CUBE_FACES) - {"file"})
     if unexpected:
-        raise ShadeplayError(
-            "validation_error", f"{unexpected[0]}: unexpected file field; send 'file' or the faces {', '.join(CUBE_FACES)}",
-            loc=[unexpected[0]],
-        )
+        raise invalid([unexpected[0]], f"unexpected file field; send 'file' or the faces {', '.join(CUBE_FACES)}")
     faces = {k: v for k, v in files.items() if k in CUBE_FACES}
     if faces and "file" in files:
-        raise ShadeplayError("validation_error", "file: send either one file or six cube faces, not both", loc=["file"])
+        raise invalid(["file"], "send either one file or six cube faces, not both")
     if faces:
         data = {k: await v.read() for k, v in faces.items()}
-        cube = read_cubemap_faces(data, side)
-        arrays, meta, kind = {"faces": cube}, {"face_size": int(cube.shape[1])}, "cubemap"
+        arrays, meta = cubemap_asset(read_cubemap_faces(data, side))
+        kind = "cubemap"
     elif "file" in files:
         upload_file = files["file"]
         data = await upload_file.read()
         ext = extension(upload_file.filename)
         kind = kind or ("mesh" if ext in MESH_FORMATS else "image" if ext in IMAGE_FORMATS else None)
         if kind is None:
-            raise ShadeplayError(
-                "validation_error",
-                f"file: cannot tell the kind of {upload_file.filename!r}; name it .obj/.ply/.stl/.glb/.png/.jpg or send kind",
-                loc=["file"],
-            )
+            raise invalid(["file"], f"cannot tell the kind of {upload_file.filename!r}; name it .obj/.ply/.stl/.glb/.png/.jpg or send kind")
         if kind == "mesh":
             arrays, meta = read_mesh(data, ext, settings.max_mesh_faces)
         else:
             pixels = read_image(data, "file", side)
-            if kind == "image":
-                arrays, meta = {"pixels": pixels}, {"width": int(pixels.shape[1]), "height": int(pixels.shape[0])}
-            else:
-                cube = split_cross(pixels)
-                arrays, meta = {"faces": cube}, {"face_size": int(cube.shape[1])}
+            arrays, meta = image_asset(pixels) if kind == "image" else cubemap_asset(split_cross(pixels))
     else:
         raise ShadeplayError("validation_error", "send a 'file' field, or six cube faces px nx py ny pz nz", loc=["file"])
     asset_id, created = assets.store.put(kind, arrays, meta)

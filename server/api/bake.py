@@ -12,6 +12,7 @@ from fastapi.responses import JSONResponse
 from server.api.body import read_json
 from server.api.deps import AssetsDep, PoolDep, SettingsDep
 from server.api.openapi import SCENE_REF, body, object_of
+from server.assets.store import image_asset
 from server.encode import encode_png
 from server.errors import invalid, is_int
 from server.scene.baked import DEFAULT_BAKE_SIDE, MAX_BAKE_SIDE, MIN_BAKE_SIDE, baked_scene
@@ -61,7 +62,7 @@ async def bake(request: Request, pool: PoolDep, settings: SettingsDep, assets: A
     size = _size(data, settings)
     scene = parse_scene(data["scene"], settings, prefix=("scene",), assets=assets)
     pixels, meta = await pool.bake(scene.model_dump(mode="json"), size)
-    asset_id, created = assets.store.put("image", {"pixels": pixels}, {"width": size, "height": size})
+    asset_id, created = assets.store.put("image", *image_asset(pixels))
     status = 201 if created else 200
     if "image/png" in request.headers.get("accept", ""):
         return Response(encode_png(pixels), status_code=status, media_type="image/png",

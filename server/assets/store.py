@@ -33,6 +33,16 @@ def content_id(kind: str, arrays: dict[str, np.ndarray]) -> str:
     return PREFIX + h.hexdigest()
 
 
+def image_asset(pixels: np.ndarray) -> tuple[dict[str, np.ndarray], dict[str, Any]]:
+    """An image's arrays and metadata as the store keeps them: (H, W, 3) uint8, its size."""
+    return {"pixels": pixels}, {"width": int(pixels.shape[1]), "height": int(pixels.shape[0])}
+
+
+def cubemap_asset(faces: np.ndarray) -> tuple[dict[str, np.ndarray], dict[str, Any]]:
+    """A cubemap's arrays and metadata: (6, S, S, 3) uint8 faces, their side."""
+    return {"faces": faces}, {"face_size": int(faces.shape[1])}
+
+
 def unknown(asset_id: str, loc: list | None = None) -> ShadeplayError:
     return ShadeplayError("unknown_asset", f"no asset {asset_id!r}: upload it to POST /v1/assets first", status=404 if loc is None else 422, loc=loc)
 

@@ -20,7 +20,7 @@ import moderngl
 import numpy as np
 from scipy.ndimage import distance_transform_edt
 
-from server.assets.store import content_id
+from server.assets.store import content_id, image_asset
 from server.errors import invalid
 from server.scene.schema import Scene
 from server.shading.features import FeatureKey, Stage
@@ -142,9 +142,9 @@ def fill_gutter(rgb: np.ndarray, covered: np.ndarray, wrap: int = GUTTER_WRAP) -
 def keep(renderer, pixels: np.ndarray) -> str:
     """A baked map as an image asset: stored where the renderer has a store (so that a
     scene naming it renders anywhere), and handed to its texture cache; returns the id."""
-    arrays = {"pixels": pixels}
+    arrays, meta = image_asset(pixels)
     if renderer.assets is not None:
-        asset_id, _ = renderer.assets.store.put("image", arrays, {"width": pixels.shape[1], "height": pixels.shape[0]})
+        asset_id, _ = renderer.assets.store.put("image", arrays, meta)
     else:
         asset_id = content_id("image", arrays)
     with renderer.ctx:
