@@ -15,7 +15,6 @@ from pathlib import Path
 ROOT = Path(__file__).resolve().parents[1]
 sys.path.insert(0, str(ROOT))
 
-import numpy as np  # noqa: E402
 import trimesh  # noqa: E402
 from PIL import Image  # noqa: E402
 
@@ -33,8 +32,7 @@ def main() -> None:
     mesh = trimesh.creation.torus(0.7, 0.3, major_sections=1000, minor_sections=500)
     ply = trimesh.exchange.ply.export_ply(mesh, encoding="binary")
     faces = {}
-    sky = builtin.sky_radiance(builtin.face_directions(1024))
-    for name, face in zip(("px", "nx", "py", "ny", "pz", "nz"), np.round(np.clip(sky, 0, 1) * 255).astype(np.uint8)):
+    for name, face in zip(("px", "nx", "py", "ny", "pz", "nz"), builtin.cube_faces(builtin.sky_radiance, 1024)):
         buf = io.BytesIO()
         Image.fromarray(face).save(buf, "PNG")
         faces[name] = (f"{name}.png", buf.getvalue())

@@ -7,6 +7,31 @@ import numpy as np
 from server.scene.parse import parse_scene
 
 
+def smooth_sky(d: np.ndarray) -> np.ndarray:
+    """A smooth environment, a function of direction (..., 3) -> rgb in [0.1, 0.9]."""
+    d = d / np.linalg.norm(d, axis=-1, keepdims=True)
+    return np.stack([0.5 + 0.4 * d[..., 0], 0.5 + 0.4 * d[..., 1], 0.5 + 0.4 * d[..., 2] * d[..., 0]], -1)
+
+
+def cone_angle(ref, light: dict) -> np.ndarray:
+    """Degrees between the spot's axis and the direction from the light to each pixel's point."""
+    to_p = ref.points - np.asarray(light["position"], dtype=float)
+    to_p /= np.linalg.norm(to_p, axis=-1, keepdims=True)
+    axis = np.asarray(light["direction"], dtype=float)
+    axis /= np.linalg.norm(axis)
+    return np.degrees(np.arccos(np.clip(to_p @ axis, -1, 1)))
+
+
+def cone_edge(ref, lights: list[dict]) -> np.ndarray:
+    """Pixels within 0.3° of a spot cone's edge, where a float32 and a float64 evaluation
+    may fall on different sides of the discontinuity."""
+    edge = np.zeros(ref.mask.shape, dtype=bool)
+    for light in lights:
+        if light["type"] == "spot":
+            edge |= np.abs(cone_angle(ref, light) - light["cutoff_deg"]) < 0.3
+    return edge
+
+
 def scene(**fields):
     """A validated scene: the defaults of SCENE.md with ``fields`` replaced."""
     return parse_scene(fields)

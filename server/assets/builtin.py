@@ -78,9 +78,14 @@ def face_directions(size: int) -> np.ndarray:
     return d / np.linalg.norm(d, axis=-1, keepdims=True)
 
 
+def cube_faces(radiance, size: int) -> np.ndarray:
+    """(6, size, size, 3) uint8 faces of a cubemap made from a function of direction."""
+    return np.round(np.clip(radiance(face_directions(size)), 0, 1) * 255).astype(np.uint8)
+
+
 @lru_cache(maxsize=None)
 def sky(size: int = 128) -> np.ndarray:
-    return np.round(np.clip(sky_radiance(face_directions(size)), 0, 1) * 255).astype(np.uint8)
+    return cube_faces(sky_radiance, size)
 
 
 IMAGES = {"checker": checker, "bricks": bricks_height, "bricks-normal": bricks_normal}

@@ -8,11 +8,10 @@ float32 and float64 fall on either side of a .5.
 
 from __future__ import annotations
 
-import numpy as np
 import pytest
 
 from server.reference import reference_image
-from tests.support import errors_255, interior, scene
+from tests.support import cone_angle, cone_edge, errors_255, interior, scene
 
 MAX_255, RMS_255 = 2.0, 0.6
 SIZE = 256
@@ -51,32 +50,13 @@ LIGHTS["mixed"] = (
 )
 
 
-def _cone_angle(ref, light) -> np.ndarray:
-    """Degrees between the spot's axis and the direction from the light to each pixel's point."""
-    to_p = ref.points - np.asarray(light["position"], dtype=float)
-    to_p /= np.linalg.norm(to_p, axis=-1, keepdims=True)
-    axis = np.asarray(light["direction"], dtype=float)
-    axis /= np.linalg.norm(axis)
-    return np.degrees(np.arccos(np.clip(to_p @ axis, -1, 1)))
-
-
-def _cone_edge(ref, lights) -> np.ndarray:
-    """Pixels within 0.3° of a spot cone's edge, where a float32 and a float64 evaluation
-    may fall on different sides of the discontinuity."""
-    edge = np.zeros(ref.mask.shape, dtype=bool)
-    for light in lights:
-        if light["type"] == "spot":
-            edge |= np.abs(_cone_angle(ref, light) - light["cutoff_deg"]) < 0.3
-    return edge
-
-
 @pytest.mark.parametrize("light_type", ["directional", "point", "spot", "mixed"])
 @pytest.mark.parametrize("lighting", ["lambert", "phong", "blinn_phong"])
 def test_matches_reference(renderer, lighting, light_type):
     s = scene(lighting=lighting, lights=LIGHTS[light_type], material=MATERIAL, width=SIZE, height=SIZE)
     result = renderer.render(s)
     ref = reference_image(s)
-    mask = interior(ref.mask, result.coverage) & ~_cone_edge(ref, LIGHTS[light_type])
+    mask = interior(ref.mask, result.coverage) & ~cone_edge(ref, LIGHTS[light_type])
     worst, rms = errors_255(result.pixels, ref.quantized(), mask)
     assert worst <= MAX_255 and rms <= RMS_255, f"max {worst}/255, rms {rms:.3f}/255"
     # The scene must exercise what it claims: well-lit pixels, not a dark disc.
@@ -87,6 +67,6 @@ def test_spot_cone_edge_crosses_the_sphere():
     """Compared pixels lie both inside and outside the spot's cone, so the cutoff is tested."""
     light = LIGHTS["spot"][0]
     ref = reference_image(scene(lights=[light], width=SIZE, height=SIZE))
-    angle = _cone_angle(ref, light)[interior(ref.mask)]
+    angle = cone_angle(ref, light)[interior(ref.mask)]
     assert (angle < light["cutoff_deg"] - 1).sum() > 1000
     assert (angle > light["cutoff_deg"] + 1).sum() > 1000

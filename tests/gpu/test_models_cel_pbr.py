@@ -12,7 +12,7 @@ import pytest
 from server.gpu.renderer import Renderer
 from server.reference import reference_image
 from server.shading.features import OutlineKey
-from tests.support import erode, errors_255, interior, scene
+from tests.support import cone_edge, erode, errors_255, interior, scene
 
 SIZE = 256
 MAX_255, RMS_255 = 2.0, 0.6
@@ -39,18 +39,6 @@ MATERIALS = {
 }
 
 
-def _cone_edge(ref, lights):
-    edge = np.zeros(ref.mask.shape, dtype=bool)
-    for light in lights:
-        if light["type"] == "spot":
-            to_p = ref.points - np.asarray(light["position"], dtype=float)
-            to_p /= np.linalg.norm(to_p, axis=-1, keepdims=True)
-            axis = np.asarray(light["direction"], dtype=float) / np.linalg.norm(light["direction"])
-            angle = np.degrees(np.arccos(np.clip(to_p @ axis, -1, 1)))
-            edge |= np.abs(angle - light["cutoff_deg"]) < 0.3
-    return edge
-
-
 @pytest.mark.parametrize("light_type", ["directional", "point", "spot", "mixed"])
 @pytest.mark.parametrize("lighting", ["normalized_phong", "normalized_blinn_phong", "ggx"])
 def test_physical_models_match_reference(renderer, lighting, light_type):
@@ -58,7 +46,7 @@ def test_physical_models_match_reference(renderer, lighting, light_type):
     s = scene(lighting=lighting, lights=lights, material=MATERIALS[lighting], width=SIZE, height=SIZE)
     result = renderer.render(s)
     ref = reference_image(s)
-    mask = interior(ref.mask, result.coverage) & ~_cone_edge(ref, lights)
+    mask = interior(ref.mask, result.coverage) & ~cone_edge(ref, lights)
     worst, rms = errors_255(result.pixels, ref.quantized(), mask)
     assert worst <= MAX_255 and rms <= RMS_255, f"max {worst}/255, rms {rms:.3f}/255"
     assert ref.color[mask].max() > 0.5

@@ -10,10 +10,11 @@ import numpy as np
 import pytest
 
 from server.assets import builtin
+from server.assets.store import cubemap_asset
 from server.encode import decode_png16, encode_png
 from server.reference import reference_image
 from server.scene.parse import parse_scene
-from tests.support import interior
+from tests.support import interior, smooth_sky
 
 BASE = dict(
     width=128, height=128, mesh={"primitive": "sphere", "subdivisions": 7},
@@ -115,15 +116,9 @@ def test_reversed_z_renders_an_ordinary_scene_like_the_default(renderer, assets)
     assert diff.max() <= 1 and (diff > 0).mean() < 0.001, (diff.max(), (diff > 0).mean())
 
 
-def smooth_sky(d):
-    d = d / np.linalg.norm(d, axis=-1, keepdims=True)
-    return np.stack([0.5 + 0.4 * d[..., 0], 0.5 + 0.4 * d[..., 1], 0.5 + 0.4 * d[..., 2] * d[..., 0]], -1)
-
-
 @pytest.fixture(scope="module")
 def smooth_cube(assets):
-    faces = np.round(np.clip(smooth_sky(builtin.face_directions(128)), 0, 1) * 255).astype(np.uint8)
-    return assets.store.put("cubemap", {"faces": faces}, {"face_size": 128})[0]
+    return assets.store.put("cubemap", *cubemap_asset(builtin.cube_faces(smooth_sky, 128)))[0]
 
 
 def test_glossy_reflection_monte_carlo_converges_and_prefiltering_is_biased(renderer, smooth_cube):

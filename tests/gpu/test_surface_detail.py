@@ -9,9 +9,10 @@ import numpy as np
 import pytest
 
 from server.assets import builtin
+from server.assets.store import cubemap_asset, image_asset
 from server.reference import reference_image
 from server.scene.parse import parse_scene
-from tests.support import errors_255, interior
+from tests.support import errors_255, interior, smooth_sky
 
 SIZE = 256
 LIGHTS = [{"type": "point", "position": [2, 3, 4]}, {"type": "directional", "direction": [1, -0.3, -1], "diffuse": [0.3, 0.3, 0.3]}]
@@ -29,11 +30,11 @@ def texture_from(fn, size=256):
 
 
 def store_image(assets, pixels):
-    return assets.store.put("image", {"pixels": pixels}, {"width": pixels.shape[1], "height": pixels.shape[0]})[0]
+    return assets.store.put("image", *image_asset(pixels))[0]
 
 
 def store_cubemap(assets, faces):
-    return assets.store.put("cubemap", {"faces": faces}, {"face_size": faces.shape[1]})[0]
+    return assets.store.put("cubemap", *cubemap_asset(faces))[0]
 
 
 def smooth_colors(uv):
@@ -246,7 +247,7 @@ def test_edges_and_corners_blend_only_their_faces(renderer, assets, solid_cube, 
 def test_mirror_reflection_matches_reference(renderer, assets):
     """A chrome sphere in the sky: reflect(−V, N) looks up the cubemap; the reference
     evaluates the sky function at the exact mirror direction."""
-    cube = store_cubemap(assets, np.round(np.clip(smooth_sky(builtin.face_directions(128)), 0, 1) * 255).astype(np.uint8))
+    cube = store_cubemap(assets, builtin.cube_faces(smooth_sky, 128))
     s = _scene(assets, environment={"cubemap": cube, "skybox": True, "reflect": {"tint": [0.95, 0.8, 0.45], "strength": 0.7}},
                lights=LIGHTS, material={"shininess": 60}, width=SIZE, height=SIZE, camera={"eye": [0.5, 0.6, 3]})
     result = renderer.render(s)
@@ -257,13 +258,8 @@ def test_mirror_reflection_matches_reference(renderer, assets):
     assert worst <= 4 and rms <= 0.8, (worst, rms)
 
 
-def smooth_sky(d):
-    d = d / np.linalg.norm(d, axis=-1, keepdims=True)
-    return np.stack([0.5 + 0.4 * d[..., 0], 0.5 + 0.4 * d[..., 1], 0.5 + 0.4 * d[..., 2] * d[..., 0]], -1)
-
-
 def test_skybox_matches_the_function_it_was_made_from(renderer, assets):
-    cube = store_cubemap(assets, np.round(np.clip(smooth_sky(builtin.face_directions(128)), 0, 1) * 255).astype(np.uint8))
+    cube = store_cubemap(assets, builtin.cube_faces(smooth_sky, 128))
     s = _scene(assets, environment={"cubemap": cube}, camera={"eye": [0, 0, 0], "target": [0.3, 0.2, -1], "fov_y_deg": 90},
                model={"translate": [0, 0, 50], "scale": [1e-3, 1e-3, 1e-3]}, width=128, height=96, msaa=0)
     pixels = renderer.render(s).pixels
