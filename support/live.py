@@ -22,7 +22,7 @@ def free_port() -> int:
         return s.getsockname()[1]
 
 
-def wait_until(condition, timeout: float = 60.0, what: str = "the condition"):
+def wait_until(condition, timeout: float = 60.0, what: str = "the condition", poll: float = 0.02):
     """Poll ``condition`` until it returns something true, and return it: a wait on a state
     the service reports (a gauge, a log line, a process gone), not a guess at how long that
     takes.  ``timeout`` only bounds a hang; it is no assertion about speed."""
@@ -33,7 +33,7 @@ def wait_until(condition, timeout: float = 60.0, what: str = "the condition"):
             return value
         if time.monotonic() > deadline:
             raise AssertionError(f"{what} did not happen within {timeout:g} s")
-        time.sleep(0.02)
+        time.sleep(poll)
 
 
 def process_gone(pid: int) -> bool:

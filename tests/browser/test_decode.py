@@ -6,15 +6,13 @@ colour chunks is sRGB to the browser, so the canvas holds its bytes unchanged.""
 from __future__ import annotations
 
 import base64
-import shutil
 
 import numpy as np
 import pytest
 
 from server.encode import encode_png, encode_webp
+from tests.browser.chromium import chromium
 
-CHROMIUM = shutil.which("chromium") or "/usr/bin/chromium"
-FLAGS = ["--headless", "--no-sandbox", "--disable-gpu", "--disable-background-networking", "--force-color-profile=srgb"]
 
 DECODE = """async (url) => {
   const img = new Image();
@@ -30,12 +28,9 @@ DECODE = """async (url) => {
 
 @pytest.fixture(scope="module")
 def page():
-    from playwright.sync_api import sync_playwright
-
-    with sync_playwright() as p:
-        browser = p.chromium.launch(executable_path=CHROMIUM, args=FLAGS)
+    # sRGB: the canvas then holds an untagged PNG's bytes unchanged.
+    with chromium("--force-color-profile=srgb") as browser:
         yield browser.new_page()
-        browser.close()
 
 
 def decoded(page, data: bytes, mime: str, shape) -> np.ndarray:

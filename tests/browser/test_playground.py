@@ -6,17 +6,15 @@ import hashlib
 import json
 import math
 import os
-import shutil
 import subprocess
 import time
 from pathlib import Path
 
 import pytest
 
+from tests.browser.chromium import chromium
 from tests.live import LiveServer
 
-CHROMIUM = shutil.which("chromium") or "/usr/bin/chromium"
-FLAGS = ["--headless", "--no-sandbox", "--disable-gpu", "--disable-background-networking"]
 # Screenshots of each test's end state, kept as artifacts (build/ is not committed).
 ARTIFACTS = Path(os.environ.get("SHADEPLAY_ARTIFACTS", Path(__file__).resolve().parents[2] / "build" / "browser"))
 AXE = Path(__file__).resolve().parent / "vendor" / "axe.min.js"
@@ -32,12 +30,8 @@ def server(tmp_path_factory):
 
 @pytest.fixture(scope="module")
 def browser():
-    from playwright.sync_api import sync_playwright
-
-    with sync_playwright() as p:
-        b = p.chromium.launch(executable_path=CHROMIUM, args=FLAGS)
+    with chromium() as b:
         yield b
-        b.close()
 
 
 def open_page(browser, server, request, viewport=None, color_scheme=None, url="/"):

@@ -15,28 +15,15 @@ import shutil
 import signal
 import subprocess
 import sys
-import time
 from pathlib import Path
 
-from tests.live import ROOT, free_port
+from tests.live import ROOT, free_port, wait_until
 
 REDIS = shutil.which("redis-server") or "/usr/bin/redis-server"
 NGINX = shutil.which("nginx") or "/usr/sbin/nginx"
 # A process of ours starting: the web process spawns its render processes and renders a
 # warm-up scene on each (STARTUP_TIMEOUT_S in server/worker/pool.py is 120 s per process).
 START_S = 120.0
-
-
-def wait_until(predicate, timeout: float, what: str, poll: float = 0.02):
-    """predicate()'s first truthy value, checked every ``poll`` s for at most ``timeout`` s."""
-    deadline = time.monotonic() + timeout
-    while True:
-        value = predicate()
-        if value:
-            return value
-        if time.monotonic() > deadline:
-            raise AssertionError(f"{what}: not within {timeout:g} s")
-        time.sleep(poll)
 
 
 class Proc:

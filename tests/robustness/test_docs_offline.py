@@ -5,8 +5,6 @@ the pages reference no other host, in their HTML or in what a real browser then 
 from __future__ import annotations
 
 import re
-import shutil
-from pathlib import Path
 from urllib.parse import urlsplit
 
 import pytest
@@ -14,9 +12,9 @@ from fastapi.testclient import TestClient
 
 from server.app import create_app
 from server.config import Settings
+from tests.browser.chromium import MISSING, MISSING_REASON, chromium
 from tests.live import ROOT, LiveServer
 
-CHROMIUM = shutil.which("chromium") or "/usr/bin/chromium"
 PAGES = ("/docs", "/redoc")
 # Any absolute or scheme-relative URL in the page: none may name a host.
 ABSOLUTE = re.compile(r"""(?:https?:)?//[A-Za-z0-9.-]+""")
@@ -58,22 +56,15 @@ def live(tmp_path_factory):
     s.stop()
 
 
-@pytest.mark.skipif(not Path(CHROMIUM).exists(), reason="Debian's chromium is not installed (make test installs it)")
+@pytest.mark.skipif(MISSING, reason=MISSING_REASON)
 @pytest.mark.parametrize("page, rendered", [("/docs", ".swagger-ui .opblock"), ("/redoc", "[data-section-id]")])
 def test_docs_render_in_a_browser_loading_nothing_from_elsewhere(live, page, rendered):
-    from playwright.sync_api import sync_playwright
-
     hosts: list[str] = []
-    with sync_playwright() as p:
-        browser = p.chromium.launch(executable_path=CHROMIUM, args=[
-            "--headless", "--no-sandbox", "--disable-gpu", "--disable-background-networking"])
-        try:
-            context = browser.new_context()
-            context.on("request", lambda req: hosts.append(urlsplit(req.url).netloc or req.url))
-            tab = context.new_page()
-            tab.goto(live.url + page)
-            tab.wait_for_selector(rendered, timeout=60_000)  # the operations are drawn
-        finally:
-            browser.close()
+    with chromium() as browser:
+        context = browser.new_context()
+        context.on("request", lambda req: hosts.append(urlsplit(req.url).netloc or req.url))
+        tab = context.new_page()
+        tab.goto(live.url + page)
+        tab.wait_for_selector(rendered, timeout=60_000)  # the operations are drawn
     local = urlsplit(live.url).netloc
     assert hosts and set(hosts) <= {local, "data:"} | {h for h in hosts if h.startswith(("data:", "blob:"))}, set(hosts)
