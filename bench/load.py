@@ -23,6 +23,7 @@ from server.encode import encode_png
 from server.gpu.renderer import Renderer
 from server.scene.parse import parse_scene
 from support.live import LiveServer
+from support.timing import concurrently, median_ms
 
 SCENE = {"width": 512, "height": 512}
 
@@ -49,13 +50,7 @@ def load(server: LiveServer, concurrency: int, total: int, scene: dict = SCENE) 
                     latencies.append(dt)
                     errors += r.status_code != 200
 
-    threads = [threading.Thread(target=worker) for _ in range(concurrency)]
-    t0 = time.perf_counter()
-    for t in threads:
-        t.start()
-    for t in threads:
-        t.join()
-    wall = time.perf_counter() - t0
+    wall = concurrently(worker, [()] * concurrency)
     return {
         "p50": statistics.median(latencies),
         "p99": pct(latencies, 99),
@@ -85,13 +80,8 @@ def main() -> None:
 
     r = Renderer()
     s = parse_scene(scene)
-    r.render(s)
-    inproc = []
-    for _ in range(inproc_n):
-        t0 = time.perf_counter()
-        encode_png(r.render(s).pixels)
-        inproc.append((time.perf_counter() - t0) * 1e3)
-    print(f"in-process render + encode, {side}² default scene: median {statistics.median(inproc):.1f} ms")
+    inproc = median_ms(lambda: encode_png(r.render(s).pixels), inproc_n)
+    print(f"in-process render + encode, {side}² default scene: median {inproc:.1f} ms")
     print()
     print("| workers | concurrency | requests | p50 ms | p99 ms | throughput /s | errors |")
     print("|---:|---:|---:|---:|---:|---:|---:|")

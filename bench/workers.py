@@ -17,12 +17,12 @@ import json
 import os
 import statistics
 import sys
-import threading
 import time
 from pathlib import Path
 
 from bench import SMOKE_HELP
 from support.live import LiveServer
+from support.timing import concurrently
 
 CONFIGS = [(1, "1"), (1, "2"), (1, None), (2, "1"), (2, "2"), (2, None)]
 
@@ -51,21 +51,11 @@ def measure(workers: int, lp: str | None, body: bytes, requests: int) -> dict:
             os.environ["LP_NUM_THREADS"] = saved
     try:
         warm: list[float] = []
-        threads = [threading.Thread(target=client, args=(server.port, body, 4, warm)) for _ in range(workers * 2)]
-        for t in threads:
-            t.start()
-        for t in threads:
-            t.join()
+        concurrently(client, [(server.port, body, 4, warm)] * (workers * 2))
         single: list[float] = []
         client(server.port, body, 16, single)
         lat: list[float] = []
-        threads = [threading.Thread(target=client, args=(server.port, body, requests // 8, lat)) for _ in range(8)]
-        t0 = time.perf_counter()
-        for t in threads:
-            t.start()
-        for t in threads:
-            t.join()
-        wall = time.perf_counter() - t0
+        wall = concurrently(client, [(server.port, body, requests // 8, lat)] * 8)
     finally:
         server.stop()
     return {"single_ms": statistics.median(single), "throughput": len(lat) / wall, "p50_8": statistics.median(lat)}
