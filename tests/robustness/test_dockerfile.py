@@ -103,3 +103,10 @@ def test_the_image_layout_finds_its_shaders_static_files_and_teapot(tmp_path):
     lines = out.stdout.split("\n")
     assert lines[0] == str(app / "server" / "__init__.py")
     assert lines[1:4] == ["True True True", "True True", "True"]
+
+
+def test_the_redis_password_file_is_never_committed():
+    """docker/compose.yaml has the operator write the Redis password to this file: git must
+    ignore it, so that `git add -A` cannot publish it."""
+    out = subprocess.run(["git", "check-ignore", "-q", "docker/redis_password.txt"], cwd=ROOT)
+    assert out.returncode == 0, "docker/redis_password.txt is not ignored by .gitignore"
