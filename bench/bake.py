@@ -25,8 +25,9 @@ from bench import SMOKE_HELP
 from server.assets.library import Assets
 from server.assets.store import AssetStore
 from server.encode import encode_png
-from server.gpu.bake import bake, keep
+from server.gpu.bake import bake
 from server.gpu.renderer import Renderer
+from server.quality.tradeoff import keep_baked
 from server.reference import reference_image
 from server.scene.baked import baked_scene
 from server.scene.parse import parse_scene
@@ -75,7 +76,7 @@ def cost_table(repeats: int, scenes: dict = COST_SCENES, frame: dict = VIEW, siz
             result = bake(r, scene, size)
             bakes.append((time.perf_counter() - t0) * 1e3)
             if size == shown_size:
-                shown = parse_scene(baked_scene(scene, keep(r, result.pixels)), assets=ASSETS)
+                shown = parse_scene(baked_scene(scene, keep_baked(r, result.pixels)), assets=ASSETS)
         baked = timed_render(r, shown, repeats)
         lines.append(f"| {name} | {live:.1f} | {' / '.join(f'{b:.0f}' for b in bakes)} | {baked:.1f} | {live / baked:.1f} |")
     return lines
@@ -97,7 +98,7 @@ def motion_table(frame: dict = VIEW, map_size: int = MOTION_MAP, angles=ANGLES) 
     lines = ["| material | moved | by | RMSE baked | max baked | RMSE live |", "|---|---|---:|---:|---:|---:|"]
     for label, material in (("k_s 0.7 (default)", {}), ("k_s 0 (diffuse only)", {"material": {"specular": [0, 0, 0]}})):
         source = frame | material
-        asset_id = keep(r, bake(r, parse_scene(source, assets=ASSETS), map_size).pixels)
+        asset_id = keep_baked(r, bake(r, parse_scene(source, assets=ASSETS), map_size).pixels)
         for what, move in (("view", _orbit), ("light", _light_turned)):
             for deg in angles:
                 if what == "light" and deg == 0:

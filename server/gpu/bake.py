@@ -8,6 +8,12 @@ camera (a baked highlight stays where that eye saw it; docs/bake.md).  Texels no
 covers take the colour of the nearest covered one (a gutter), so that bilinear filtering
 and mipmaps at the UV seams do not bleed the background in.  A render of the baked scene
 (lighting "unlit", the map as diffuse map) is then one texture lookup per pixel.
+
+Decision (issue 18.3): the bake draws on the renderer's GPU resources (server/gpu/
+resources.py: programs, meshes, vertex arrays) and binds the scene as the render does
+(server/gpu/binding.py), through their public methods.  It returns the pixels and stores
+nothing: the caller stores the map as an asset (the API, server/api/bake.py; the trade-off
+sweep, server/quality/tradeoff.py) and hands it to the resources by its id.
 """
 
 from __future__ import annotations
@@ -20,8 +26,9 @@ import moderngl
 import numpy as np
 from scipy.ndimage import distance_transform_edt
 
-from server.assets.store import content_id, image_asset
 from server.errors import invalid
+from server.gpu.binding import write_scene
+from server.gpu.resources import GPUResources
 from server.scene.schema import Scene
 from server.shading.features import FeatureKey, Stage
 
@@ -70,16 +77,17 @@ def bake(renderer, scene: Scene, size: int) -> BakeResult:
         raise invalid(["scene", "shader"], "baking runs the built-in shading; leave the shader out")
     if scene.lighting == "unlit":
         raise invalid(["scene", "lighting"], 'an "unlit" scene has no light to bake')
-    with renderer.ctx:
-        return _bake(renderer, scene, size)
+    gpu = renderer.gpu
+    with gpu.ctx:
+        return _bake(gpu, scene, size)
 
 
-def _bake(renderer, scene: Scene, size: int) -> BakeResult:
-    ctx = renderer.ctx
+def _bake(gpu: GPUResources, scene: Scene, size: int) -> BakeResult:
+    ctx = gpu.ctx
     t0 = time.perf_counter()
     key = bake_key(scene)
-    program, _ = renderer.programs.get(key)
-    mesh_key, mesh = renderer.meshes.get(scene.mesh, flat=False, uv=True, tangents=key.normal_map == "tangent")
+    program, _ = gpu.program(key)
+    mesh_key, mesh = gpu.mesh(scene.mesh, flat=False, uv=True, tangents=key.normal_map == "tangent")
     if mesh.uv_bounds is None:
         raise _bad_mesh("this mesh has no UV coordinates to bake into")
     (u0, v0), (u1, v1) = mesh.uv_bounds
@@ -88,10 +96,10 @@ def _bake(renderer, scene: Scene, size: int) -> BakeResult:
     tiles_y = max(math.ceil(v1) - origin[1], 1)
     if tiles_x * tiles_y > MAX_UV_TILES:
         raise _bad_mesh(f"its UVs span {tiles_x} × {tiles_y} tiles; a bake wraps at most {MAX_UV_TILES}")
-    renderer.write_scene(scene, key, program)
+    write_scene(gpu, scene, key, program)
     program["u_uv_origin"].value = origin
     program["u_uv_tiles_x"].value = tiles_x
-    vao = renderer.vertex_array(key, program, mesh_key, mesh)
+    vao = gpu.vertex_array(key, program, mesh_key, mesh)
     color = ctx.renderbuffer((size, size), components=4)
     fbo = ctx.framebuffer(color_attachments=[color])
     try:
@@ -137,16 +145,3 @@ def fill_gutter(rgb: np.ndarray, covered: np.ndarray, wrap: int = GUTTER_WRAP) -
     padded = np.pad(covered, m, mode="wrap")
     iy, ix = distance_transform_edt(~padded, return_distances=False, return_indices=True)
     return padded_rgb[iy, ix][m:-m, m:-m]
-
-
-def keep(renderer, pixels: np.ndarray) -> str:
-    """A baked map as an image asset: stored where the renderer has a store (so that a
-    scene naming it renders anywhere), and handed to its texture cache; returns the id."""
-    arrays, meta = image_asset(pixels)
-    if renderer.assets is not None:
-        asset_id, _ = renderer.assets.store.put("image", arrays, meta)
-    else:
-        asset_id = content_id("image", arrays)
-    with renderer.ctx:
-        renderer.textures.adopt(asset_id, pixels)
-    return asset_id

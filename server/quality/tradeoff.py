@@ -6,6 +6,10 @@ the scene's analytic sphere, each pixel the average over 4×4 points of its area
 antialiasing counts.  Time is the median of the repeats' render time (draw + readback +
 PNG encode, as a render request spends it, without the queue).  The Pareto frontier is
 the settings no other setting beats on both time and RMSE.
+
+A "bake" knob bakes on the render process's GPU side (server/gpu/bake.py, which stores
+nothing); the map is stored here, through the renderer's Assets (:func:`keep_baked`), and
+handed to the GPU resources under its asset id, as /v1/bake stores it on the API side.
 """
 
 from __future__ import annotations
@@ -17,6 +21,7 @@ from typing import Any
 
 import numpy as np
 
+from server.assets.store import content_id, image_asset
 from server.errors import ShadeplayError, invalid, is_int
 
 # Each knob: the scene fields it sets.  "tessellation" is the sphere's subdivisions;
@@ -154,6 +159,17 @@ def pareto(points: list[dict], x: str = "time_ms", y: str = "rmse") -> list[int]
     return frontier
 
 
+def keep_baked(renderer, pixels: np.ndarray) -> str:
+    """A baked map as an image asset: stored through the renderer's Assets where it has
+    them (so that a scene naming it renders anywhere), else only named by its content, and
+    adopted by the renderer's GPU resources (no store read to draw it); returns the id."""
+    arrays, meta = image_asset(pixels)
+    assets = renderer.assets
+    asset_id = assets.put("image", arrays, meta)[0] if assets is not None else content_id("image", arrays)
+    renderer.gpu.adopt_image(asset_id, pixels)
+    return asset_id
+
+
 def measure(renderer, plan: dict, parse) -> dict:
     """Run a checked plan on ``renderer``: the JSON answer of /v1/tradeoff."""
     from server.quality.metrics import flip_mean
@@ -169,13 +185,13 @@ def measure(renderer, plan: dict, parse) -> dict:
         shown, bake_ms = point["scene"], None
         if point["settings"].get("bake"):
             # Baked once, before timing: the render then shows the map (a precomputation).
-            from server.gpu.bake import bake, keep
+            from server.gpu.bake import bake
             from server.scene.baked import baked_scene
 
             t = time.perf_counter()
             baked = bake(renderer, scene, point["settings"]["bake"])
             bake_ms = round((time.perf_counter() - t) * 1e3, 3)
-            shown = baked_scene(scene, keep(renderer, baked.pixels))
+            shown = baked_scene(scene, keep_baked(renderer, baked.pixels))
             scene = parse(shown, ("knobs",))
         renderer.render(scene)  # warm: compile, upload; not timed
         times = []

@@ -65,6 +65,7 @@ def _scene(scene):
 def render_job(renderer, scene, fmt: dict | None = None) -> tuple:
     """A scene (a validated Scene, or its dict) -> (image bytes, meta); PNG unless ``fmt``."""
     from server.encode import encode_image
+    from server.worker.warnings import render_warnings
 
     scene = _scene(scene)
     result = renderer.render(scene)
@@ -78,7 +79,7 @@ def render_job(renderer, scene, fmt: dict | None = None) -> tuple:
         "samples": result.samples,
         "faces": result.face_count,
         "pixels_per_triangle": round(result.pixels_per_triangle, 3),
-        "warnings": result.warnings,
+        "warnings": render_warnings(result),
         "programs_compiled": renderer.programs.compiles,
         "program_hits": renderer.programs.hits,
     }

@@ -18,7 +18,8 @@ import numpy as np
 import pytest
 
 from server.errors import ShadeplayError
-from server.gpu.bake import bake, bake_key, fill_gutter, keep
+from server.gpu.bake import bake, bake_key, fill_gutter
+from server.quality.tradeoff import keep_baked
 from server.reference import reference_image
 from server.scene.baked import baked_scene
 from server.scene.parse import parse_scene
@@ -43,7 +44,7 @@ def _light_turned(scene_json: dict, deg: float) -> dict:
 def _errors(renderer, assets, baked_from: dict, seen: dict) -> tuple[float, float]:
     """RMSE and max (1/255) of the baked map shown in scene ``seen``, vs its reference."""
     source = parse_scene(baked_from, assets=assets)
-    asset_id = keep(renderer, bake(renderer, source, MAP).pixels)
+    asset_id = keep_baked(renderer, bake(renderer, source, MAP).pixels)
     view = parse_scene(seen, assets=assets)
     shown = renderer.render(parse_scene(baked_scene(view, asset_id), assets=assets)).pixels.astype(float)
     ref = reference_image(view)

@@ -135,11 +135,12 @@ def test_cel_resources_exist_only_for_cel():
     r = Renderer()
     r.render(scene(width=32, height=32))
     r.render(scene(lighting="ggx", width=32, height=32))
-    assert not r._toon_luts and OutlineKey() not in r.programs
+    # No texture maps here: the textures held are the cel colour tables.
+    assert r.resources()["textures"] == 0 and OutlineKey() not in r.programs
     r.render(scene(lighting="cel", width=32, height=32))
-    assert len(r._toon_luts) == 1 and OutlineKey() not in r.programs
+    assert r.resources()["textures"] == 1 and OutlineKey() not in r.programs
     r.render(scene(lighting="cel", cel={"outline": {"width_px": 2}}, width=32, height=32))
-    assert OutlineKey() in r.programs and len(r._toon_luts) == 1  # same table, same texture
+    assert OutlineKey() in r.programs and r.resources()["textures"] == 1  # same table, same texture
 
 
 def _plane(lighting, lights, material, size=128):

@@ -11,6 +11,7 @@ import pytest
 
 from server.errors import ShadeplayError
 from server.reference import reference_image
+from server.worker.warnings import render_warnings
 from tests.support import errors_255, interior, scene
 
 EXAMPLES = Path(__file__).resolve().parents[2] / "docs" / "examples"
@@ -117,7 +118,8 @@ def test_learnopengl_sampler_without_a_map_is_its_constant_colour(renderer):
 def test_nothing_drawn_is_a_warning_not_a_triangle_count(renderer):
     src = BY_LOCATION.replace("gl_Position = u_lighting_to_clip * P;", "gl_Position = vec4(5.0, 5.0, 0.0, 1.0);")
     result = renderer.render(scene(width=16, height=16, shader={"vertex": src}))
-    assert result.warnings == ["nothing was drawn: check gl_Position"]
+    assert result.covered == 0.0
+    assert render_warnings(result) == ["nothing was drawn: check gl_Position"]
 
 
 def test_a_dialect_needs_the_fragment_stage():
