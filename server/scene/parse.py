@@ -21,7 +21,6 @@ from server.scene.schema import (
     LECTURE_TOON_TABLE,
     AssetMesh,
     PHYSICAL_MODELS,
-    Attenuation,
     Cel,
     Conventions,
     DirectionalLight,
@@ -30,6 +29,7 @@ from server.scene.schema import (
     PointLight,
     Scene,
     SpotLight,
+    default_attenuation,
 )
 
 _LIGHT_TAGS = {"directional", "point", "spot"}
@@ -153,9 +153,6 @@ def resolve_material(material: Material) -> Material:
     return Material(**values)
 
 
-INVERSE_SQUARE = Attenuation(constant=0.0, linear=0.0, quadratic=1.0)
-
-
 def resolve_cel(scene: Scene, material: Material) -> Cel | None:
     """The cel settings with the table spelled out (the lecture's reds by default)."""
     if scene.lighting != "cel":
@@ -207,9 +204,10 @@ def default_intensity(light, centre, clamp: bool = True) -> float:
 
 def resolve_lights(scene: Scene) -> list:
     """With the physically based models a point or spot light's colour is a radiant
-    intensity, so a light that does not set its attenuation falls off as 1/d², and a light
-    that does not set its colours gets the default intensity (``default_intensity``).  A
-    falloff of the lecture's form is no falloff field (one scene, one program)."""
+    intensity, so a light that does not set its attenuation falls off as 1/d² (the schema's
+    ``default_attenuation``), and a light that does not set its colours gets the default
+    intensity (``default_intensity``).  A falloff of the lecture's form is no falloff field
+    (one scene, one program)."""
     physical = scene.lighting in PHYSICAL_MODELS
     clamp = (scene.conventions or Conventions()).clamp_attenuation
     out = []
@@ -219,8 +217,9 @@ def resolve_lights(scene: Scene) -> list:
             fields = set(light.model_fields_set) - {"falloff"}
             light = light.model_copy(update={"falloff": None})
             light.model_fields_set.intersection_update(fields)
-        if physical and positional and light.falloff is None and "attenuation" not in light.model_fields_set:
-            light = light.model_copy(update={"attenuation": INVERSE_SQUARE})
+        default = default_attenuation(scene.lighting, light)
+        if default is not None:
+            light = light.model_copy(update={"attenuation": default})
             light.model_fields_set.add("attenuation")
         if physical:
             unset = [k for k in ("diffuse", "specular") if k not in light.model_fields_set]

@@ -308,8 +308,8 @@ Falloff = Annotated[Union[LectureFalloff, WindowedFalloff, DecayFalloff], Field(
 def _falloff_or_attenuation(v, info: ValidationInfo):
     """A windowed or decay falloff has its own constants: the lecture's attenuation beside it
     would be a second falloff."""
-    attenuation = info.data.get("attenuation")
-    if v is not None and v.form != "lecture" and attenuation is not None and attenuation != Attenuation():
+    constants = info.data.get("attenuation")
+    if v is not None and v.form != "lecture" and constants is not None and constants != Attenuation():
         raise ValueError(f'a "{v.form}" falloff replaces attenuation (the lecture\'s c1 + c2·d + c3·d²): give one of them')
     return v
 
@@ -545,6 +545,21 @@ class Output(Strict):
 CLASSIC_MODELS = ("lambert", "phong", "blinn_phong")
 # Models with physical units: point and spot lights fall off with the inverse square.
 PHYSICAL_MODELS = ("normalized_phong", "normalized_blinn_phong", "ggx")
+# Their default attenuation model: c = (0, 0, 1), f_a = min(1/d², 1) (docs/models.md,
+# "Radiometry and units"; SCENE.md's default c = (1, 0, 0) stays the other models').
+INVERSE_SQUARE = Attenuation(constant=0.0, linear=0.0, quadratic=1.0)
+
+
+def default_attenuation(lighting: str, light: "Light") -> Attenuation | None:
+    """The attenuation a light gets in place of the schema's default, or None: with a
+    physically based model a point or spot light's colour is a radiant intensity, so one that
+    sets neither ``attenuation`` nor a falloff form (the lecture's form is none) falls off as
+    1/d².  parse.py applies it (``resolve_lights``)."""
+    positional = isinstance(light, (PointLight, SpotLight))
+    lecture = positional and (light.falloff is None or light.falloff.form == "lecture")
+    if lighting in PHYSICAL_MODELS and lecture and "attenuation" not in light.model_fields_set:
+        return INVERSE_SQUARE
+    return None
 
 
 # A supersampled target may hold this many times the configured pixel limit.
