@@ -22,9 +22,9 @@ void main() {
 #if defined(HARNESS_REFLECT)
     // a: N, b: L, c: V; white light.
     result = vec4(reflect_direct(a.xyz, b.xyz, c.xyz, material_albedo(), vec3(1.0), vec3(1.0)), 1.0);
-#elif defined(HARNESS_ATTENUATION)
+#elif defined(HARNESS_DISTANCE_FACTOR)
     // a: (c1, c2, c3), b.x: d.
-    result = vec4(attenuation(a.xyz, b.x), 0.0, 0.0, 1.0);
+    result = vec4(distance_factor(a.xyz, b.x), 0.0, 0.0, 1.0);
 #elif defined(HARNESS_SPOT)
     // a: L (towards the light); the cone is u_spot[0].
     result = vec4(spot_factor(u_spot[0], a.xyz), 0.0, 0.0, 1.0);

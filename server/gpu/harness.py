@@ -14,9 +14,9 @@ import moderngl
 import numpy as np
 
 from server.gpu.uniforms import material_uniforms, write_uniforms
-from server.shading.features import FeatureKey
+from server.shading.features import Define, FeatureKey
 
-FUNCTIONS = ("reflect", "attenuation", "spot", "numerics")
+FUNCTIONS = ("reflect", "distance_factor", "spot", "numerics")
 __all__ = ["Harness", "HarnessKey", "harness_key", "material_uniforms", "spot_uniforms"]
 
 
@@ -27,14 +27,14 @@ class HarnessKey(FeatureKey):
     function: str = "reflect"
     templates = ("harness.vert", "harness.frag")
 
-    def defines(self) -> list[tuple[str, str | None]]:
+    def defines(self) -> list[Define]:
         return super().defines() + [(f"HARNESS_{self.function.upper()}", None)]
 
 
 def harness_key(lighting: str, function: str) -> HarnessKey:
     return HarnessKey(
         shading="phong", lighting=lighting, space="eye",
-        directional_lights=0, point_lights=0, spot_lights=1, attenuation=True, function=function,
+        directional_lights=0, point_lights=0, spot_lights=1, attenuates=True, function=function,
     )
 
 

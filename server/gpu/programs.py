@@ -1,4 +1,4 @@
-"""Compiled programs, one per FeatureKey per GL context.
+"""Compiled programs, one per program key (``ProgramKey``: a FeatureKey, ...) per GL context.
 
 pyrender keys its cache on the context and the sorted defines; here the cache belongs to
 the context's renderer, so the key alone is enough.  Built-in keys are few and kept;
@@ -17,6 +17,7 @@ from server.errors import ShadeplayError
 from server.lru import LRU
 from server.shading.compose import program_source
 from server.shading.declarations import parse, strip_comments
+from server.shading.features import ProgramKey
 
 # Mesa: "0:12(5): error: `foo' undeclared"; other drivers write "ERROR: 0:12: ...".
 _MESSAGE = re.compile(r"^\s*(?:ERROR:\s*)?(\d+):(\d+)(?:\((\d+)\))?:\s*(error|warning)?:?( *)(.*)$", re.IGNORECASE)
@@ -79,9 +80,9 @@ def locate(errors: list[dict], sources: dict[str, str]) -> list[dict]:
 class ProgramCache:
     def __init__(self, ctx: moderngl.Context, max_custom: int = 64) -> None:
         self.ctx = ctx
-        self._programs: dict = {}
+        self._programs: dict[ProgramKey, moderngl.Program] = {}
         self._custom: LRU[moderngl.Program] = LRU(max_custom, self._evict)
-        self.on_evict: Callable[[object], None] | None = None
+        self.on_evict: Callable[[ProgramKey], None] | None = None
         self.compiles = 0
         self.hits = 0
 
@@ -93,14 +94,14 @@ class ProgramCache:
     def max_custom(self, n: int) -> None:
         self._custom.capacity = n
 
-    def _evict(self, key, program: moderngl.Program) -> None:
+    def _evict(self, key: ProgramKey, program: moderngl.Program) -> None:
         if self.on_evict is not None:
             self.on_evict(key)  # the renderer drops its vertex arrays of this program first
         program.release()
 
-    def get(self, key) -> tuple[moderngl.Program, bool]:
+    def get(self, key: ProgramKey) -> tuple[moderngl.Program, bool]:
         """The program for ``key`` and whether it had to be compiled now."""
-        custom = getattr(key, "custom", False)
+        custom = key.custom
         program = (self._custom if custom else self._programs).get(key)
         if program is not None:
             self.hits += 1
@@ -112,7 +113,7 @@ class ProgramCache:
             if not custom:
                 raise  # a built-in program that does not compile is our bug
             errors = parse_gl_errors(str(exc)) or [{"stage": "link", "line": None, "column": None, "message": str(exc)[-500:]}]
-            students = {st: getattr(key, f"custom_{st}") for st in ("vertex", "fragment") if getattr(key, f"custom_{st}") is not None}
+            students = {st: src for st in ("vertex", "fragment") if (src := key.custom_source(st)) is not None}
             errors = locate(errors, students)
             first = errors[0]
             where = f"{first['stage']} shader line {first['line']}" if first["line"] else f"{first['stage']}"
@@ -129,5 +130,5 @@ class ProgramCache:
     def __len__(self) -> int:
         return len(self._programs) + len(self._custom)
 
-    def __contains__(self, key) -> bool:
+    def __contains__(self, key: ProgramKey) -> bool:
         return key in self._programs or key in self._custom

@@ -1,4 +1,5 @@
-"""FeatureKey -> GLSL source, assembled from ``shaders/`` with ``#include <chunk>``.
+"""A program's key (a ``ProgramKey``: a FeatureKey, the outline's, the skybox's, ...) -> GLSL
+source, assembled from ``shaders/`` with ``#include <chunk>`` (the key's ``chunk_for``).
 
 The prologue is the ``#version`` line and the key's ``#define``s, then ``#line 1 0`` so that
 line numbers in the template stay true.  Each included chunk gets its own GLSL source-string
@@ -18,7 +19,7 @@ from pathlib import Path
 from server.config import Settings
 from server.shading.declarations import Version, parse, version_of
 from server.shading.dialects import Dialect, dialect
-from server.shading.features import FeatureKey, OutlineKey, Stage
+from server.shading.features import ProgramKey, Stage
 
 GLSL_VERSION = "#version 410 core"
 _INCLUDE = re.compile(r"^[ \t]*#include\s*<([A-Za-z0-9_]+)>[ \t]*$")
@@ -44,7 +45,7 @@ class ComposedShader:
 
 
 class _Composer:
-    def __init__(self, key: FeatureKey, stage: Stage) -> None:
+    def __init__(self, key: ProgramKey, stage: Stage) -> None:
         self.key, self.stage = key, stage
         self.sources: list[str] = []
         self.included: set[str] = set()
@@ -119,11 +120,11 @@ def _to_300es(line: str) -> str:
     return f"{_ES3_WORDS[word]} {rest}" if word in _ES3_WORDS else line
 
 
-def _dialect_vertex(key: FeatureKey) -> ComposedShader:
+def _dialect_vertex(key: ProgramKey) -> ComposedShader:
     """A dialect's built-in vertex stage, in the language version of the student's fragment
     stage (ES stages link only with the same version)."""
     d = dialect(key.dialect)
-    version = student_version(key.custom_fragment, d)
+    version = student_version(key.custom_source("fragment"), d)
     text = _read(d.vertex)
     if version.es and version.number >= 300:
         text = "\n".join(_to_300es(line) for line in text.splitlines())
@@ -132,11 +133,11 @@ def _dialect_vertex(key: FeatureKey) -> ComposedShader:
     return ComposedShader(f"{_version_line(version)}\n#line 1 0\n{text}\n", [d.vertex])
 
 
-def compose(key: FeatureKey | OutlineKey, stage: Stage) -> ComposedShader:
-    custom = getattr(key, f"custom_{stage}", None)
+def compose(key: ProgramKey, stage: Stage) -> ComposedShader:
+    custom = key.custom_source(stage)
     if custom is not None:
         return student_stage(custom, stage, key.dialect)
-    if getattr(key, "dialect", "shadeplay") != "shadeplay" and stage == "vertex":
+    if key.dialect != "shadeplay" and stage == "vertex":
         return _dialect_vertex(key)
     template = key.templates[0] if stage == "vertex" else key.templates[1]
     composer = _Composer(key, stage)
@@ -148,6 +149,6 @@ def compose(key: FeatureKey | OutlineKey, stage: Stage) -> ComposedShader:
 
 
 @lru_cache(maxsize=256)
-def program_source(key: FeatureKey | OutlineKey) -> tuple[ComposedShader, ComposedShader]:
+def program_source(key: ProgramKey) -> tuple[ComposedShader, ComposedShader]:
     """Both stages for a key (pure text: safe to call in the web process)."""
     return compose(key, "vertex"), compose(key, "fragment")

@@ -1,32 +1,166 @@
 """A scene reduced to the few facts that decide its shader program.
 
 Two scenes with the same :class:`FeatureKey` run the same GLSL; everything else about them
-(colours, positions, sizes) is uniforms.  ``chunk_for`` says which chunk file, if any, an
-``#include <name>`` resolves to for a key, so the composed source holds only what the scene
-needs (three.js's ``USE_*`` prefix, done by omission instead of ``#ifdef``).
+(colours, positions, sizes) is uniforms.  A template's ``#include <name>`` names a chunk file
+(``chunks/name.glsl``) or a *slot*: :data:`SLOTS` has, for each slot, the rule that picks the
+chunk file a key needs there, or none.  The composed source thus holds only what the scene
+needs (three.js's ``USE_*`` prefix, done by omission instead of ``#ifdef``), and ``defines()``
+emits only what a chunk reads (the light counts, ``CEL_GRADIENT``).
 """
 
 from __future__ import annotations
 
 import hashlib
 from dataclasses import asdict, dataclass
-from typing import Literal
+from typing import Any, Callable, ClassVar, Literal, Mapping, Protocol, runtime_checkable
 
 from server.scene.schema import Attenuation, Conventions, DirectionalLight, PointLight, Scene, SpotLight
 
 Stage = Literal["vertex", "fragment"]
+Define = tuple[str, "str | None"]  # (name, value); None: ``#define NAME`` alone
+
+
+@runtime_checkable
+class ProgramKey(Protocol):
+    """What ``compose()`` and ``ProgramCache`` need of a program's key.  It is hashable (the
+    caches' key) and says: its two template files (vertex, fragment), whose names a student's
+    stages use (``dialect``), a student's own source for a stage (None: the built-in one),
+    the ``#define``s of its prologue, the chunk an ``#include <name>`` means, and itself as
+    JSON (responses show it)."""
+
+    @property
+    def templates(self) -> tuple[str, str]: ...
+
+    @property
+    def dialect(self) -> str: ...
+
+    @property
+    def custom(self) -> bool: ...
+
+    def custom_source(self, stage: Stage) -> str | None: ...
+
+    def defines(self) -> list[Define]: ...
+
+    def chunk_for(self, name: str, stage: Stage) -> str | None: ...
+
+    def to_dict(self) -> dict: ...
+
+
+# A slot's rule: the chunk file (without .glsl, under chunks/) for a key and stage, or None.
+Rule = Callable[[Any, Stage], "str | None"]
+
+
+class _Slotted:
+    """``chunk_for`` by the class's slot table; an include that is no slot names its file."""
+
+    slots: ClassVar[Mapping[str, Rule]] = {}
+
+    def chunk_for(self, name: str, stage: Stage) -> str | None:
+        """The chunk file (without .glsl) that ``#include <name>`` means here, or None."""
+        rule = self.slots.get(name)
+        return name if rule is None else rule(self, stage)
+
+
+def _own(when: Callable[[Any], object], *names: str) -> dict[str, Rule]:
+    """Slots that are their own chunk file, included when ``when(key)`` holds."""
+    return {name: (lambda k, stage, name=name: name if when(k) else None) for name in names}
+
+
+# The output transform's slots (FeatureKey's and SkyboxKey's: a key with ``output``,
+# ``lighting_stage`` and ``image_based``).  ``lighting_return`` ends shade(): clamped
+# (SCENE.md), the radiance itself where the fragment stage transforms it after the environment
+# (Phong shading), or the transformed colour where lighting is per vertex (flat, Gouraud:
+# SCENE.md clamps each vertex's colour; here that colour is the output's).  ``output_fragment``
+# transforms a fragment's colour, or only clamps it after image-based lighting added to it.
+OUTPUT_SLOTS: dict[str, Rule] = {
+    "lighting_return": lambda k, stage: (
+        "lighting_return_clamped" if not k.output
+        else "pbr/lighting_return_hdr" if k.lighting_stage == "fragment" else "pbr/lighting_return_output"),
+    "output_pars": lambda k, stage: f"pbr/output_{k.output}" if k.output else None,
+    "srgb_encode": lambda k, stage: "pbr/srgb_encode" if k.output in ("srgb", "aces") else None,
+    "output_fragment": lambda k, stage: (
+        "pbr/output_fragment" if k.output and k.lighting_stage == "fragment"
+        else "pbr/clamp_fragment" if k.image_based and not k.output else None),
+}
+
+
+def _lighting(slot_stage: Stage) -> Rule:
+    """shade() in the stage that lights (``lighting_stage``), nothing in the other."""
+    return lambda k, stage: ("lighting_unlit" if k.lighting == "unlit" else "lighting") if k.lighting_stage == slot_stage else None
+
+
+def _distance_factor(k: FeatureKey) -> str | None:
+    """f_a's code for the scene's positional lights: the general form where one has a falloff
+    form, none where every f_a is 1, else the lecture's (clamped unless the conventions say)."""
+    if not (k.point_lights or k.spot_lights):
+        return None
+    if k.falloff:
+        return "pbr/attenuation_falloff"
+    if not k.attenuates:
+        return "attenuation_none"
+    return "attenuation" if k.clamp_attenuation else "attenuation_unclamped"
+
+
+def _environment_fragment(k: FeatureKey) -> str | None:
+    if not k.environment:
+        return None
+    if k.image_based:
+        return "pbr/environment_ibl"
+    return "environment_mirror" if k.environment == "mirror" else "environment_glossy"
+
+
+def _environment_mode_pars(k: FeatureKey) -> str | None:
+    if k.image_based:
+        return f"pbr/environment_{k.environment}_pars"
+    return f"environment_{k.environment}_pars" if k.environment in ("prefiltered", "monte_carlo") else None
+
+
+_MATERIAL_FAMILY = {"cel": "cel", "ggx": "ggx"}  # every other model: the classic material
+
+# FeatureKey's slots.  A light kind's loop and uniforms only with a light of that kind; the
+# conventions' variants (docs/conventions.md) where the key's bit asks for them.
+SLOTS: dict[str, Rule] = {
+    **OUTPUT_SLOTS,
+    "lighting_vertex": _lighting("vertex"),
+    "lighting_fragment": _lighting("fragment"),
+    "shading_vertex": lambda k, stage: f"shading_{k.shading}_{stage}",
+    "shading_fragment": lambda k, stage: f"shading_{k.shading}_{stage}",
+    "view": lambda k, stage: f"view_{k.space}",
+    "material_pars": lambda k, stage: f"material_pars_{_MATERIAL_FAMILY.get(k.lighting, 'phong')}",
+    "reflection": lambda k, stage: f"reflection_{k.lighting}" + ("" if k.specular_gate else "_ungated"),
+    "attenuation": lambda k, stage: _distance_factor(k),
+    "light_point": lambda k, stage: (
+        None if not k.point_lights
+        else "light_point_attenuate_ambient" if k.attenuate_ambient and (k.attenuates or k.falloff) else "light_point"),
+    "light_spot": lambda k, stage: (
+        None if not k.spot_lights else "light_spot_attenuate_ambient" if k.attenuate_ambient else "light_spot"),
+    **_own(lambda k: k.directional_lights, "light_directional", "light_directional_pars"),
+    **_own(lambda k: k.point_lights, "light_point_pars"),
+    **_own(lambda k: k.spot_lights, "light_spot_pars"),
+    **_own(lambda k: k.falloff, "light_point_falloff_pars", "light_spot_falloff_pars"),
+    **_own(lambda k: k.spot_soft_edge, "light_spot_soft_edge_pars", "light_spot_soft_edge"),
+    **_own(lambda k: k.uv, "uv_pars_vertex", "uv_vertex", "uv_pars_fragment"),
+    **_own(lambda k: k.normal_map == "tangent", "tangent_pars_vertex", "tangent_vertex"),
+    "normal_map_pars": lambda k, stage: f"normal_map_{k.normal_map}_pars" if k.normal_map else None,
+    "normal_map_fragment": lambda k, stage: f"normal_map_{k.normal_map}" if k.normal_map else None,
+    **_own(lambda k: k.diffuse_map, "diffuse_map_pars", "diffuse_map_fragment"),
+    **_own(lambda k: k.environment, "environment_pars"),
+    "environment_fragment": lambda k, stage: _environment_fragment(k),
+    "environment_mode_pars": lambda k, stage: _environment_mode_pars(k),
+}
 
 
 @dataclass(frozen=True)
-class FeatureKey:
+class FeatureKey(_Slotted):
     shading: str
     lighting: str
     space: str
     directional_lights: int
     point_lights: int
     spot_lights: int
-    # False when every point/spot light has f_a = 1 at all distances.
-    attenuation: bool
+    # Whether some point or spot light of the lecture's form dims with distance: False when
+    # each has f_a = 1 at all distances (a light with a falloff form: see ``falloff``).
+    attenuates: bool
     # Cel shading only: the gradient enhancement, and the inverted-hull outline pass.
     cel_gradient: bool = False
     outline: bool = False
@@ -62,6 +196,9 @@ class FeatureKey:
     # unclamped until the transform.
     output: str = ""
 
+    templates = ("mesh.vert", "mesh.frag")
+    slots = SLOTS
+
     @classmethod
     def of(cls, scene: Scene) -> "FeatureKey":
         # Unlit scenes draw no light: none is declared, uploaded or looped over.
@@ -71,8 +208,8 @@ class FeatureKey:
         spots = [l for l in lights if isinstance(l, SpotLight)]
         conv = scene.conventions or Conventions()
         formed = [l for l in positional if l.falloff is not None and l.falloff.form != "lecture"]
-        attenuation = any(not _constant_one(l.attenuation, conv.clamp_attenuation) for l in positional if l not in formed)
-        attenuates = attenuation or bool(formed)
+        attenuates = any(not _constant_one(l.attenuation, conv.clamp_attenuation) for l in positional if l not in formed)
+        distance_dimmed = attenuates or bool(formed)
         return cls(
             shading=scene.shading,
             lighting=scene.lighting,
@@ -80,7 +217,7 @@ class FeatureKey:
             directional_lights=sum(isinstance(l, DirectionalLight) for l in lights),
             point_lights=sum(isinstance(l, PointLight) for l in lights),
             spot_lights=sum(isinstance(l, SpotLight) for l in lights),
-            attenuation=attenuation,
+            attenuates=attenuates,
             cel_gradient=scene.lighting == "cel" and scene.cel is not None and scene.cel.gradient,
             outline=scene.lighting == "cel" and scene.cel is not None and scene.cel.outline is not None,
             uv=bool(m.diffuse_map or m.normal_map or m.bump_map),
@@ -92,8 +229,8 @@ class FeatureKey:
             custom_fragment=scene.shader.fragment if scene.shader else None,
             dialect=scene.shader.dialect if scene.shader else "shadeplay",
             specular_gate=conv.specular_gate or scene.lighting not in ("phong", "blinn_phong"),
-            attenuate_ambient=conv.attenuate_ambient and bool(spots or (positional and attenuates)),
-            clamp_attenuation=conv.clamp_attenuation or not attenuation,
+            attenuate_ambient=conv.attenuate_ambient and bool(spots or (positional and distance_dimmed)),
+            clamp_attenuation=conv.clamp_attenuation or not attenuates,
             spot_soft_edge=any(l.inner_cutoff_deg is not None for l in spots),
             falloff=bool(formed),
             output=_output_mode(scene),
@@ -110,27 +247,18 @@ class FeatureKey:
     def custom(self) -> bool:
         return self.custom_vertex is not None or self.custom_fragment is not None
 
-    templates = ("mesh.vert", "mesh.frag")
+    def custom_source(self, stage: Stage) -> str | None:
+        return self.custom_vertex if stage == "vertex" else self.custom_fragment
 
     @property
     def lighting_stage(self) -> Stage:
         """Phong shading lights each fragment; flat and Gouraud light vertices."""
         return "fragment" if self.shading == "phong" else "vertex"
 
-    def defines(self) -> list[tuple[str, str | None]]:
-        out: list[tuple[str, str | None]] = [
-            (f"SHADING_{self.shading.upper()}", None),
-            (f"LIGHTING_{self.lighting.upper()}", None),
-            (f"LIGHTING_SPACE_{self.space.upper()}", None),
-        ]
-        if self.cel_gradient:
-            out.append(("CEL_GRADIENT", None))
-        if self.diffuse_map:
-            out.append(("USE_DIFFUSE_MAP", None))
-        if self.environment:
-            out.append((f"USE_ENVIRONMENT_{self.environment.upper()}", None))
-        if self.normal_map:
-            out.append((f"USE_NORMAL_MAP_{self.normal_map.upper()}", None))
+    def defines(self) -> list[Define]:
+        """Only what a chunk reads: the light arrays' sizes and the cel gradient's #ifdef
+        (tests/unit/test_slots.py holds every define to being read by some GLSL file)."""
+        out: list[Define] = [("CEL_GRADIENT", None)] if self.cel_gradient else []
         for name, count in (
             ("NUM_DIRECTIONAL_LIGHTS", self.directional_lights),
             ("NUM_POINT_LIGHTS", self.point_lights),
@@ -144,70 +272,6 @@ class FeatureKey:
     def image_based(self) -> bool:
         """GGX lit by its environment (docs/models.md, "Image-based lighting")."""
         return self.environment.startswith("ibl_")
-
-    def chunk_for(self, name: str, stage: Stage) -> str | None:
-        """The chunk file (without .glsl) that ``#include <name>`` means here, or None."""
-        if name in _OUTPUT_CHUNKS:
-            return _output_chunk(self.output, name, stage, self.lighting_stage, self.image_based)
-        if name in ("lighting_vertex", "lighting_fragment"):
-            if name != f"lighting_{self.lighting_stage}":
-                return None
-            return "lighting_unlit" if self.lighting == "unlit" else "lighting"
-        if name in ("shading_vertex", "shading_fragment"):
-            return f"shading_{self.shading}_{stage}"
-        if name in ("uv_pars_vertex", "uv_vertex", "uv_pars_fragment"):
-            return name if self.uv else None
-        if name in ("tangent_pars_vertex", "tangent_vertex"):
-            return name if self.normal_map == "tangent" else None
-        if name in ("normal_map_pars", "normal_map_fragment"):
-            if not self.normal_map:
-                return None
-            return f"normal_map_{self.normal_map}" + ("_pars" if name.endswith("_pars") else "")
-        if name in ("diffuse_map_pars", "diffuse_map_fragment"):
-            return name if self.diffuse_map else None
-        if name == "environment_pars":
-            return name if self.environment else None
-        if name == "environment_fragment":
-            if not self.environment:
-                return None
-            if self.image_based:
-                return "pbr/environment_ibl"
-            return "environment_mirror" if self.environment == "mirror" else "environment_glossy"
-        if name == "environment_mode_pars":
-            if self.image_based:
-                return f"pbr/environment_{self.environment}_pars"
-            return f"environment_{self.environment}_pars" if self.environment in ("prefiltered", "monte_carlo") else None
-        if name == "view":
-            return f"view_{self.space}"
-        if name == "reflection":
-            return f"reflection_{self.lighting}" + ("" if self.specular_gate else "_ungated")
-        if name == "material_pars":
-            family = {"cel": "cel", "ggx": "ggx"}.get(self.lighting, "phong")
-            return f"material_pars_{family}"
-        if name == "attenuation":
-            if not (self.point_lights or self.spot_lights):
-                return None
-            if self.falloff:
-                return "pbr/attenuation_falloff"
-            if not self.attenuation:
-                return "attenuation_none"
-            return "attenuation" if self.clamp_attenuation else "attenuation_unclamped"
-        if name in ("light_point_falloff_pars", "light_spot_falloff_pars"):
-            return name if self.falloff else None
-        if name == "light_point" and self.point_lights and self.attenuate_ambient and (self.attenuation or self.falloff):
-            return "light_point_attenuate_ambient"
-        if name == "light_spot" and self.spot_lights and self.attenuate_ambient:
-            return "light_spot_attenuate_ambient"
-        if name in ("light_spot_soft_edge", "light_spot_soft_edge_pars"):
-            return name if self.spot_soft_edge else None
-        for kind, count in (
-            ("directional", self.directional_lights),
-            ("point", self.point_lights),
-            ("spot", self.spot_lights),
-        ):
-            if name in (f"light_{kind}", f"light_{kind}_pars"):
-                return name if count else None
-        return name
 
 
 def _constant_one(a: Attenuation, clamped: bool) -> bool:
@@ -237,43 +301,23 @@ def _output_mode(scene: Scene, surface: bool = True) -> str:
     return out.transform
 
 
-# The includes of the output transform.  ``lighting_return`` ends shade(): clamped (SCENE.md),
-# the radiance itself where the fragment stage transforms it after the environment (Phong
-# shading), or the transformed colour where lighting is per vertex (flat, Gouraud: SCENE.md
-# clamps each vertex's colour; here that colour is the output's).  ``output_fragment``
-# transforms a fragment's colour, or only clamps it after image-based lighting added to it.
-_OUTPUT_CHUNKS = ("output_pars", "output_fragment", "lighting_return", "srgb_encode")
-
-
-def _output_chunk(output: str, name: str, stage: Stage, lighting_stage: str, image_based: bool) -> str | None:
-    if name == "lighting_return":
-        if not output:
-            return "lighting_return_clamped"
-        return "pbr/lighting_return_hdr" if lighting_stage == "fragment" else "pbr/lighting_return_output"
-    if name == "output_pars":
-        return f"pbr/output_{output}" if output else None
-    if name == "srgb_encode":
-        return "pbr/srgb_encode" if output in ("srgb", "aces") else None
-    # output_fragment: after the environment, in the fragment stage.
-    if output and lighting_stage == "fragment":
-        return "pbr/output_fragment"
-    return "pbr/clamp_fragment" if image_based and not output else None
-
-
-class _FixedProgram:
-    """A program with no features: its templates, no defines, every include as named."""
+class _FixedProgram(_Slotted):
+    """A program with no features: its templates, no defines, every include as named (unless
+    a subclass's ``slots`` say otherwise), no student stage."""
 
     templates: tuple[str, str] = ("", "")
     name = ""
+    dialect = "shadeplay"
+    custom = False
+
+    def custom_source(self, stage: Stage) -> str | None:
+        return None
 
     def to_dict(self) -> dict:
         return {"program": self.name}
 
-    def defines(self) -> list[tuple[str, str | None]]:
+    def defines(self) -> list[Define]:
         return []
-
-    def chunk_for(self, name: str, stage: Stage) -> str | None:
-        return name
 
 
 @dataclass(frozen=True)
@@ -287,19 +331,18 @@ class OutlineKey(_FixedProgram):
 @dataclass(frozen=True)
 class SkyboxKey(_FixedProgram):
     """The skybox's own program (shaders/skybox.*); the sky is a radiance like the surface's,
-    so it goes through the scene's output transform too (``output`` as in FeatureKey)."""
+    so it goes through the scene's output transform too (``output`` as in FeatureKey, in the
+    fragment stage, with no image-based lighting to clamp after)."""
 
     templates = ("skybox.vert", "skybox.frag")
     name = "skybox"
+    slots = OUTPUT_SLOTS
+    lighting_stage = "fragment"
+    image_based = False
     output: str = ""
 
     def to_dict(self) -> dict:
         return {"program": self.name, "output": self.output}
-
-    def chunk_for(self, name: str, stage: Stage) -> str | None:
-        if name in _OUTPUT_CHUNKS:
-            return _output_chunk(self.output, name, stage, "fragment", False)
-        return name
 
 
 def skybox_key(scene: Scene) -> SkyboxKey:

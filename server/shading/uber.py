@@ -10,7 +10,7 @@ from __future__ import annotations
 
 from dataclasses import dataclass
 
-from server.shading.features import FeatureKey, Stage, _FixedProgram
+from server.shading.features import Define, FeatureKey, _FixedProgram
 
 # The schema allows 8 lights in all, so each kind's array must hold 8.
 MAX_LIGHTS_PER_KIND = 8
@@ -21,27 +21,25 @@ LIGHTING_INDEX = {
 SHADING_INDEX = {"flat": 0, "gouraud": 1, "phong": 2}
 NORMAL_MAP_INDEX = {"": 0, "tangent": 1, "object": 2}
 ENVIRONMENT_INDEX = {"": 0, "mirror": 1, "prefiltered": 2, "monte_carlo": 3}
+# Chunks included from inside other chunks that only a scene's conventions select.
+CONVENTION_CHUNKS = ("light_spot_soft_edge_pars", "light_spot_soft_edge")
 
 
 @dataclass(frozen=True)
 class UberKey(_FixedProgram):
     templates = ("uber.vert", "uber.frag")
     name = "uber"
+    # Every other include is its own file.  uber.frag includes both glossy modes itself, under
+    # their own names; the conventions' chunks stay out (uber_uniforms refuses a scene that
+    # uses one).
+    slots = dict.fromkeys(("environment_mode_pars", *CONVENTION_CHUNKS), lambda k, stage: None)
 
-    def defines(self) -> list[tuple[str, str | None]]:
+    def defines(self) -> list[Define]:
         n = str(MAX_LIGHTS_PER_KIND)
         return [("NUM_DIRECTIONAL_LIGHTS", n), ("NUM_POINT_LIGHTS", n), ("NUM_SPOT_LIGHTS", n)]
 
-    def chunk_for(self, name: str, stage: Stage) -> str | None:
-        # uber.frag includes both glossy modes itself, under their own names; the conventions'
-        # chunks stay out (uber_uniforms refuses a scene that uses one).
-        return None if name in ("environment_mode_pars", *CONVENTION_CHUNKS) else name
-
 
 UBER = UberKey()
-
-# Chunks included from inside other chunks that only a scene's conventions select.
-CONVENTION_CHUNKS = ("light_spot_soft_edge_pars", "light_spot_soft_edge")
 # The FeatureKey bits of docs/conventions.md: SCENE.md's value, and the scene field that sets them.
 SCENE_MD_CONVENTIONS = {
     "specular_gate": (True, "conventions.specular_gate"),

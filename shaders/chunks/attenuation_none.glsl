@@ -1,2 +1,2 @@
-// Every light in this scene has f_a = 1 at all distances: no attenuation code (c: the light).
-#define ATTENUATION(c, d) 1.0
+// Every light in this scene has f_a = 1 at all distances: no f_a code.
+#define DISTANCE_FACTOR(light, d) 1.0

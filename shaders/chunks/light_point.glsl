@@ -4,6 +4,6 @@
         // A light exactly at the surface point has no direction: take N (full N.L).
         vec3 L = normalize_or(to_light, N);
         I += u_material.ambient * u_point[i].ambient
-           + ATTENUATION(u_point[i], d)
+           + DISTANCE_FACTOR(u_point[i], d)
              * reflect_direct(N, L, V, albedo, u_point[i].diffuse, u_point[i].specular);
     }

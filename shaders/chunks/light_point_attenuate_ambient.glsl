@@ -4,7 +4,7 @@
         float d = length(to_light);
         // A light exactly at the surface point has no direction: take N (full N.L).
         vec3 L = normalize_or(to_light, N);
-        I += ATTENUATION(u_point[i], d)
+        I += DISTANCE_FACTOR(u_point[i], d)
              * (u_material.ambient * u_point[i].ambient
                 + reflect_direct(N, L, V, albedo, u_point[i].diffuse, u_point[i].specular));
     }

@@ -4,7 +4,7 @@
         vec3 to_light = u_spot[i].position - P;
         float d = length(to_light);
         vec3 L = normalize_or(to_light, N);
-        I += spot_factor(u_spot[i], L) * ATTENUATION(u_spot[i], d)
+        I += spot_factor(u_spot[i], L) * DISTANCE_FACTOR(u_spot[i], d)
              * (u_material.ambient * u_spot[i].ambient
                 + reflect_direct(N, L, V, albedo, u_spot[i].diffuse, u_spot[i].specular));
     }

@@ -1,4 +1,4 @@
-"""The GLSL unit-test harness: the real chunks (reflect_direct of every model, attenuation,
+"""The GLSL unit-test harness: the real chunks (reflect_direct of every model, distance_factor,
 spot_factor, pow_safe, normalize_or) on thousands of float32 inputs, against the float64
 reference functions.  The inputs are rounded to float32 first, so both sides see the same
 numbers and the difference is the GPU's arithmetic alone.
@@ -191,13 +191,13 @@ def test_no_highlight_below_the_horizon(harness, lighting, material):
         assert (0.7 * lobe[:, None] > tol).any()
 
 
-def test_attenuation_matches_float64_from_tiny_to_huge(harness):
+def test_distance_factor_matches_float64_from_tiny_to_huge(harness):
     """c from 1e-30 to 1e9, d from 0 to 1e9: f_a = min(1/(c1 + c2 d + c3 d²), 1)."""
     rng = np.random.default_rng(7)
     c = f32(10.0 ** rng.uniform(-30, 9, size=(CASES, 3)) * (rng.random((CASES, 3)) < 0.8))
     c[:, 0] = np.where(c.sum(1) == 0, 1.0, c[:, 0])  # the schema rejects c = 0
     d = f32(np.concatenate([[0.0, 1e-30, 1e9], 10.0 ** rng.uniform(-6, 9, CASES - 3)]))
-    gpu = harness.run("phong", "attenuation", c, d[:, None])[:, 0]
+    gpu = harness.run("phong", "distance_factor", c, d[:, None])[:, 0]
     ref = attenuation(c[:, 0], c[:, 1], c[:, 2], d)
     assert np.isfinite(gpu).all() and ((gpu >= 0) & (gpu <= 1)).all()
     # Measured worst: 3.6e-7 relative (a float32 sum of three terms, a division).

@@ -34,13 +34,13 @@ def test_each_light_type_brings_its_own_chunks():
     src = frag.source
     assert "#define NUM_POINT_LIGHTS 1" in src and "#define NUM_SPOT_LIGHTS 1" in src
     assert "NUM_DIRECTIONAL_LIGHTS" not in src and "DirectionalLight" not in src
-    assert "float attenuation(vec3 c, float d)" in src and "spot_factor" in src
+    assert "float distance_factor(vec3 c, float d)" in src and "spot_factor" in src
 
 
 def test_identity_attenuation_compiles_no_attenuation_function():
     _, frag = _sources(lights=[{"type": "point"}])  # default (1, 0, 0): f_a = 1 everywhere
-    assert "float attenuation(" not in frag.source
-    assert "#define ATTENUATION(c, d) 1.0" in frag.source
+    assert "float distance_factor(" not in frag.source
+    assert "#define DISTANCE_FACTOR(light, d) 1.0" in frag.source
 
 
 def test_lighting_model_chunks_are_exclusive():
@@ -244,9 +244,9 @@ def test_a_convention_that_changes_no_pixel_shares_the_plain_program(fields):
 def test_unclamped_attenuation_needs_code_where_the_clamp_made_it_one():
     """c = (0.5, 0, 0): min(1/0.5, 1) = 1 everywhere, but without the min f_a = 2."""
     light = [{"type": "point", "attenuation": {"constant": 0.5, "linear": 0, "quadratic": 0}}]
-    assert not FeatureKey.of(scene(lights=light)).attenuation
+    assert not FeatureKey.of(scene(lights=light)).attenuates
     key = FeatureKey.of(scene(lights=light, conventions={"clamp_attenuation": False}))
-    assert key.attenuation and not key.clamp_attenuation
+    assert key.attenuates and not key.clamp_attenuation
     assert "chunks/attenuation_unclamped.glsl" in program_source(key)[1].sources
 
 

@@ -6,11 +6,11 @@
 //                        without the clamp (conventions.clamp_attenuation false);
 //   windowed, range r:   c = (0, 0, 1), (1/r, 2, 1e-4)            (Filament's punctual lights);
 //   decay:               c = (0, 0, 1), (1/distance or 0, decay, 0.01)   (three.js's lights).
-float attenuation(vec3 c, vec3 f, float d) {
+float distance_factor(vec3 c, vec3 f, float d) {
     float q = d * f.x;
     q *= q;
     float w = clamp(1.0 - q * q, 0.0, 1.0);
     float dk = f.y == 2.0 ? d * d : pow_safe(d, f.y);
     return w * w / max(c.x + c.y * d + c.z * dk, f.z);
 }
-#define ATTENUATION(light, d) attenuation(light.attenuation, light.falloff, d)
+#define DISTANCE_FACTOR(light, d) distance_factor(light.attenuation, light.falloff, d)
