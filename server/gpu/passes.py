@@ -142,6 +142,7 @@ def outline_pass(gpu: GPUResources, scene: Scene, frame: Frame, program, uniform
     ctx.cull_face = "front"
     gpu.vertex_array(OutlineKey(), program, hull_key, hull_mesh).render(moderngl.TRIANGLES, vertices=hull_mesh.vertex_count)
     ctx.disable(moderngl.CULL_FACE)
+    ctx.front_face = "ccw"  # GL's default again: a student's gl_FrontFacing depends on it
 
 
 def mesh_pass(draw: MeshDraw) -> None:

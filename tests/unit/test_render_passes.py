@@ -221,3 +221,24 @@ def test_a_baked_map_is_adopted_by_its_id(assets):
     assert np.array_equal(Assets(assets.store).image(asset_id), pixels)
     renderer.render(parse_scene(baked_scene(source, asset_id), assets=assets))
     assert renderer.resources()["textures"] == 1  # the adopted texture, drawn
+
+
+FRONT_FACING_FRAG = """#version 410 core
+out vec4 frag_color;
+void main() { frag_color = gl_FrontFacing ? vec4(1.0, 1.0, 1.0, 1.0) : vec4(1.0, 0.0, 0.0, 1.0); }
+"""
+
+
+def test_the_outline_pass_leaves_the_winding_as_it_found_it(renderer):
+    """A mirrored model's outline turns the front-face winding around for its hull; the
+    next render, a student's shader reading gl_FrontFacing, must see the sphere's outside
+    as front faces again (GL's default counter-clockwise)."""
+    from tests.support import scene
+
+    mirrored = scene(lighting="cel", cel={"outline": {"width_px": 2}}, width=32, height=32,
+                     model={"scale": [-1, 1, 1]})
+    renderer.render(mirrored)
+    probe = renderer.render(scene(width=32, height=32, msaa=0, shader={"fragment": FRONT_FACING_FRAG}))
+    covered = probe.coverage > 0.999
+    assert covered.sum() > 200
+    assert (probe.pixels[covered] == 255).all(), "back faces seen: the outline left front_face at cw"
