@@ -15,7 +15,6 @@ from __future__ import annotations
 
 import argparse
 import math
-import statistics
 import tempfile
 import time
 
@@ -32,6 +31,7 @@ from server.reference import reference_image
 from server.scene.baked import baked_scene
 from server.scene.parse import parse_scene
 from support.measure import interior
+from support.timing import median_ms
 
 ASSETS = Assets(AssetStore(tempfile.mkdtemp(prefix="shadeplay-bench-")))
 VIEW = {"width": 256, "height": 256}
@@ -54,13 +54,7 @@ ANGLES = (0, 10, 20, 40, 90)
 
 
 def timed_render(renderer, scene, repeats: int) -> float:
-    renderer.render(scene)
-    ts = []
-    for _ in range(repeats):
-        t0 = time.perf_counter()
-        encode_png(renderer.render(scene).pixels)
-        ts.append((time.perf_counter() - t0) * 1e3)
-    return statistics.median(ts)
+    return median_ms(lambda: encode_png(renderer.render(scene).pixels), repeats)
 
 
 def cost_table(repeats: int, scenes: dict = COST_SCENES, frame: dict = VIEW, sizes=SIZES, shown_size=SHOWN) -> list[str]:
