@@ -24,8 +24,8 @@ def _dot(a: np.ndarray, b: np.ndarray) -> np.ndarray:
     return np.sum(a * b, axis=-1)
 
 
-def attenuation(c1: float, c2: float, c3: float, d: np.ndarray, clamp: bool = True) -> np.ndarray:
-    """f_a = min(1 / (c1 + c2 d + c3 d²), 1); without ``clamp`` 1 / (c1 + c2 d + c3 d²)."""
+def distance_factor(c1: float, c2: float, c3: float, d: np.ndarray, clamp: bool = True) -> np.ndarray:
+    """The lecture's distance factor f_a = min(1 / (c1 + c2 d + c3 d²), 1); without ``clamp`` 1 / (c1 + c2 d + c3 d²)."""
     with np.errstate(divide="ignore"):
         f = 1.0 / (c1 + c2 * d + c3 * d * d)
     return np.minimum(f, 1.0) if clamp else f
@@ -42,7 +42,7 @@ def distance_falloff(light, d: np.ndarray, clamp: bool = True) -> np.ndarray:
     form = getattr(getattr(light, "falloff", None), "form", "lecture")
     if form == "lecture":
         a = light.attenuation
-        return attenuation(a.constant, a.linear, a.quadratic, d, clamp)
+        return distance_factor(a.constant, a.linear, a.quadratic, d, clamp)
     reach = light.falloff.range if form == "windowed" else light.falloff.distance
     window = np.clip(1.0 - (d / reach) ** 4, 0.0, 1.0) ** 2 if reach > 0 else np.ones_like(d)
     if form == "windowed":

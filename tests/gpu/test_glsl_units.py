@@ -22,7 +22,7 @@ import numpy as np
 import pytest
 
 from server.reference.brdf import blinn_lobe, phong_lobe
-from server.reference.lighting import attenuation, direct, spot_factor
+from server.reference.lighting import distance_factor, direct, spot_factor
 from server.scene.parse import parse_scene
 from server.gpu.harness import Harness, material_uniforms, spot_uniforms
 
@@ -198,7 +198,7 @@ def test_distance_factor_matches_float64_from_tiny_to_huge(harness):
     c[:, 0] = np.where(c.sum(1) == 0, 1.0, c[:, 0])  # the schema rejects c = 0
     d = f32(np.concatenate([[0.0, 1e-30, 1e9], 10.0 ** rng.uniform(-6, 9, CASES - 3)]))
     gpu = harness.run("phong", "distance_factor", c, d[:, None])[:, 0]
-    ref = attenuation(c[:, 0], c[:, 1], c[:, 2], d)
+    ref = distance_factor(c[:, 0], c[:, 1], c[:, 2], d)
     assert np.isfinite(gpu).all() and ((gpu >= 0) & (gpu <= 1)).all()
     # Measured worst: 3.6e-7 relative (a float32 sum of three terms, a division).
     assert np.all(np.abs(gpu - ref) <= 1e-30 + 1e-6 * ref), np.max(np.abs(gpu - ref) / np.maximum(ref, 1e-38))

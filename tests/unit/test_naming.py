@@ -18,9 +18,9 @@ from server.shading.features import SLOTS, FeatureKey
 from tests.support import scene
 
 ROOT = Path(__file__).resolve().parents[2]
-# The float64 reference writes everything again on its own (tests/unit/test_reference_independence.py),
-# its names included; this holds the renderer's side and the scene's.
-CHECKED = [p for p in sorted((ROOT / "server").rglob("*.py")) if "reference" not in p.relative_to(ROOT / "server").parts]
+# The renderer's side, the scene's and the float64 reference (which writes its code again on
+# its own, tests/unit/test_reference_independence.py, in the same words).
+CHECKED = sorted((ROOT / "server").rglob("*.py"))
 WORD = re.compile(r"^attenuation$", re.IGNORECASE)
 
 

@@ -10,17 +10,17 @@ import numpy as np
 from server.geometry.transforms import look_at, model_matrix, normal_matrix, perspective
 from server.reference import reference_image
 from server.reference.camera import primary_rays
-from server.reference.lighting import attenuation, shade, spot_factor, specular
+from server.reference.lighting import distance_factor, shade, spot_factor, specular
 from server.reference.transform import linear_part
 from tests.support import scene
 
 
 def test_attenuation_closed_form():
     d = np.array([0.0, 0.5, 1.0, 2.0, 10.0])
-    np.testing.assert_allclose(attenuation(1, 0, 0, d), 1.0)
-    np.testing.assert_allclose(attenuation(0, 0, 1, d[1:]), np.minimum(1 / d[1:] ** 2, 1))
-    np.testing.assert_allclose(attenuation(0.5, 0.25, 0.125, np.array([2.0])), [1 / 1.5])
-    assert attenuation(0, 1, 0, np.array([0.0]))[0] == 1.0  # 1/0 = inf, clamped to 1
+    np.testing.assert_allclose(distance_factor(1, 0, 0, d), 1.0)
+    np.testing.assert_allclose(distance_factor(0, 0, 1, d[1:]), np.minimum(1 / d[1:] ** 2, 1))
+    np.testing.assert_allclose(distance_factor(0.5, 0.25, 0.125, np.array([2.0])), [1 / 1.5])
+    assert distance_factor(0, 1, 0, np.array([0.0]))[0] == 1.0  # 1/0 = inf, clamped to 1
 
 
 def test_spot_factor_closed_form():
