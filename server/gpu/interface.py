@@ -308,7 +308,7 @@ class _Sources:
     def __init__(self, key: FeatureKey) -> None:
         self.stages: dict[str, Declarations] = {}
         for stage in ("vertex", "fragment"):
-            src = getattr(key, f"custom_{stage}")
+            src = key.custom_source(stage)
             if src is not None:
                 self.stages[stage] = parse(src)
 

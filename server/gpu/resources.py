@@ -26,6 +26,7 @@ from server.gpu.meshes import GpuMesh, MeshCache
 from server.gpu.programs import ProgramCache
 from server.gpu.textures import TextureCache
 from server.lru import LRU, release
+from server.shading.features import ProgramKey
 
 GL_TEXTURE_CUBE_MAP_SEAMLESS = 0x884F
 # Render-target formats by quality.precision (moderngl dtypes).
@@ -106,7 +107,7 @@ class GPUResources:
 
     # What a draw is made of.
 
-    def program(self, key) -> tuple[moderngl.Program, bool]:
+    def program(self, key: ProgramKey) -> tuple[moderngl.Program, bool]:
         """The linked program of a FeatureKey (or any key the program cache knows), and
         whether it was compiled just now."""
         return self.programs.get(key)
