@@ -18,6 +18,7 @@ from fastapi.staticfiles import StaticFiles
 from server import __version__
 from server.api import assets, bake, batch, errors, grade, health, meta, render, shader, tradeoff
 from server.api.deadline import Deadline
+from server.api.openapi import document
 from server.assets.library import Assets
 from server.assets.store import AssetStore
 from server.config import Settings, get_settings
@@ -26,39 +27,23 @@ from server.logs import configure_logging, request_id_var
 from server.metrics import Metrics
 from server.png_cache import PngCache
 from server.render_service import RenderService
-from server.scene.schema import Scene
 from server.worker.pool import WorkerPool
 
 STATIC_DIR = Path(__file__).resolve().parents[1] / "static"
 EXAMPLES_DIR = Path(__file__).resolve().parents[1] / "docs" / "examples"
 access_log = logging.getLogger("shadeplay.access")
+API_DESCRIPTION = (
+    "A headless shading service: a JSON scene in, an image out; grading, batches, assets, bakes and "
+    "speed-accuracy sweeps. Every error, whatever its status, is the Error schema. docs/api.md says how to "
+    "generate a client from this document."
+)
 
 
-ERROR_SCHEMA = {
-    "type": "object",
-    "required": ["type", "message"],
-    "properties": {
-        "type": {"type": "string", "description": "stable, machine-readable"},
-        "message": {"type": "string", "description": "for a person"},
-        "loc": {"type": "array", "items": {"anyOf": [{"type": "string"}, {"type": "integer"}]}},
-        "errors": {"type": "array", "items": {"type": "object"}},
-        "request_id": {"type": ["string", "null"]},
-    },
-}
-
-
-def document_errors(spec: dict) -> None:
-    """Every operation answers errors in the one JSON shape (server/api/errors.py), not
-    FastAPI's default 422 body: say so, so that clients and schemathesis can check it."""
-    spec["components"]["schemas"]["Error"] = ERROR_SCHEMA
-    error = {"description": "an error (the one JSON shape)", "content": {"application/json": {"schema": {"$ref": "#/components/schemas/Error"}}}}
-    for path in spec.get("paths", {}).values():
-        for op in path.values():
-            responses = op.setdefault("responses", {})
-            responses["422"] = dict(error, description="the request breaks the contract or a limit")
-            responses["default"] = error
-    for name in ("HTTPValidationError", "ValidationError"):
-        spec["components"]["schemas"].pop(name, None)
+def operation_id(route) -> str:
+    """A route's operationId where it names none: its function's name in camelCase (every
+    route names its own: docs/api.md lists them)."""
+    first, *rest = route.name.split("_")
+    return first + "".join(word.title() for word in rest)
 
 
 def create_app(settings: Settings | None = None) -> FastAPI:
@@ -94,7 +79,11 @@ def create_app(settings: Settings | None = None) -> FastAPI:
             await jobs.close()
 
     # /docs and /redoc are served below from vendored assets (no CDN).
-    app = FastAPI(title="shadeplay", version=__version__, lifespan=lifespan, docs_url=None, redoc_url=None)
+    # One schema per model for requests and answers alike (the answers are documented, not
+    # re-serialised: docs/api.md), and operationIds the routes choose.
+    app = FastAPI(title="shadeplay", version=__version__, lifespan=lifespan, docs_url=None, redoc_url=None,
+                  separate_input_output_schemas=False, generate_unique_id_function=operation_id,
+                  description=API_DESCRIPTION)
     app.state.settings = settings
     app.state.metrics = metrics
     app.state.pool = None
@@ -152,16 +141,13 @@ def create_app(settings: Settings | None = None) -> FastAPI:
             redoc_favicon_url="/vendor/swagger-ui/favicon-32x32.png", with_google_fonts=False)
 
     def openapi() -> dict:
-        # The scene is parsed by hand (to reject NaN with a loc and apply the configured
-        # limits); put its schema where the routes' request bodies refer to it.
+        # The request bodies are read by hand (to reject NaN with a loc, enforce the byte
+        # limit while reading and apply the configured limits): their models, the scene's
+        # with this deployment's limits, and the error statuses come from server/api/openapi.py.
         if app.openapi_schema is None:
-            spec = get_openapi(title=app.title, version=app.version, routes=app.routes)
-            defs = Scene.model_json_schema(ref_template="#/components/schemas/{model}")
-            components = spec.setdefault("components", {}).setdefault("schemas", {})
-            components.update(defs.pop("$defs", {}))
-            components["Scene"] = defs
-            document_errors(spec)
-            app.openapi_schema = spec
+            spec = get_openapi(title=app.title, version=app.version, description=app.description, routes=app.routes,
+                               separate_input_output_schemas=False)
+            app.openapi_schema = document(spec, settings)
         return app.openapi_schema
 
     app.openapi = openapi

@@ -4,13 +4,17 @@ from __future__ import annotations
 
 import logging
 
-from fastapi import APIRouter, Request
+from typing import Annotated
+
+from fastapi import APIRouter, Path, Request
 from fastapi.responses import JSONResponse
 from starlette.datastructures import UploadFile
 
 from server.api.body import read_body
 from server.api.deps import AssetsDep, SettingsDep
-from server.api.openapi import body
+from server.api.models import Asset, AssetList
+from server.api.openapi import BODY, errors, form_body
+from server.api.requests import AssetUpload
 from server.assets import builtin
 from server.assets.ingest import CUBE_FACES, IMAGE_FORMATS, MESH_FORMATS, extension, read_cubemap_faces, read_image, read_mesh, split_cross
 from server.assets.store import cubemap_asset, image_asset
@@ -19,19 +23,11 @@ from server.errors import ShadeplayError, invalid
 router = APIRouter(tags=["assets"])
 log = logging.getLogger("shadeplay.assets")
 
-UPLOAD_BODY = body(
-    {
-        "type": "object",
-        "properties": {
-            "kind": {"type": "string", "enum": ["mesh", "image", "cubemap"],
-                     "description": "optional: inferred from the file name, or cubemap when six faces come"},
-            "file": {"type": "string", "format": "binary",
-                     "description": "a mesh (OBJ, PLY, STL, GLB), an image (PNG, JPEG) or a horizontal-cross cubemap"},
-            **{f: {"type": "string", "format": "binary", "description": f"cube face {f}"} for f in CUBE_FACES},
-        },
-    },
-    "multipart/form-data",
-)
+
+# The stored asset's metadata is at GET /v1/assets/{id} (an OpenAPI link, for clients and schemathesis).
+ASSET_LINK = {"getAsset": {"operationId": "getAsset", "parameters": {"asset_id": "$response.body#/id"}}}
+AssetId = Annotated[str, Path(description='"sha256:<64 hex>" of an upload, or "builtin:<name>"',
+                              examples=["builtin:checker", "builtin:sky", "builtin:teapot"])]
 
 
 async def _form(request: Request, limit: int):
@@ -54,7 +50,19 @@ async def _form(request: Request, limit: int):
                              "each part with a name and a boundary") from None
 
 
-@router.post("/v1/assets", openapi_extra=UPLOAD_BODY, status_code=201, responses={200: {"description": "already stored"}})
+@router.post(
+    "/v1/assets",
+    operation_id="uploadAsset",
+    openapi_extra=form_body(AssetUpload),
+    status_code=201,
+    response_model=None,
+    responses={
+        201: {"model": Asset, "description": "stored: its metadata, and what ingest repaired", "links": ASSET_LINK},
+        200: {"model": Asset, "description": "already stored (the same content): its metadata, and this file's repairs",
+              "links": ASSET_LINK},
+        **errors(*BODY),
+    },
+)
 async def upload(request: Request, assets: AssetsDep, settings: SettingsDep) -> JSONResponse:
     if not request.headers.get("content-type", "").startswith("multipart/form-data"):
         raise ShadeplayError("invalid_upload", "upload assets as multipart/form-data (a 'file' field, or six cube faces)")
@@ -103,12 +111,13 @@ async def _decode(form, settings) -> tuple[str, dict, dict]:
     return kind, arrays, meta
 
 
-@router.get("/v1/assets")
+@router.get("/v1/assets", operation_id="listAssets", response_model=None, responses={200: {"model": AssetList}})
 async def list_assets(assets: AssetsDep) -> dict:
     names = sorted(list(builtin.IMAGES) + list(builtin.CUBEMAPS) + list(builtin.MESHES))
     return {"builtin": [assets.meta(builtin.BUILTIN + n) for n in names], "uploaded": assets.ids()}
 
 
-@router.get("/v1/assets/{asset_id}")
-async def asset_meta(asset_id: str, assets: AssetsDep) -> dict:
+@router.get("/v1/assets/{asset_id}", operation_id="getAsset", response_model=None,
+            responses={200: {"model": Asset}, **errors(404)})
+async def asset_meta(asset_id: AssetId, assets: AssetsDep) -> dict:
     return assets.meta(asset_id)

@@ -11,7 +11,9 @@ from fastapi.responses import JSONResponse
 
 from server.api.body import read_json
 from server.api.deps import AssetsDep, PoolDep, SettingsDep
-from server.api.openapi import SCENE_REF, body, object_of
+from server.api.models import BakeResult
+from server.api.openapi import BINARY, BODY, RENDERS, errors, header, json_body
+from server.api.requests import BakeRequest
 from server.assets.store import image_asset
 from server.encode import encode_png
 from server.errors import invalid, is_int
@@ -20,16 +22,8 @@ from server.scene.parse import parse_scene
 
 router = APIRouter(tags=["render"])
 
-BAKE_BODY = body(
-    object_of(
-        {
-            "scene": SCENE_REF,
-            "size": {"type": "integer", "minimum": MIN_BAKE_SIDE, "maximum": MAX_BAKE_SIDE, "default": DEFAULT_BAKE_SIDE,
-                     "description": "the map's side in texels"},
-        },
-        ["scene"],
-    )
-)
+# With Accept: image/png the answer is the map itself, its asset id in a header.
+AS_PNG = {"content": {"image/png": {"schema": BINARY}}, "headers": {"X-Shadeplay-Asset": header("the map's asset id (with Accept: image/png)")}}
 
 
 def _size(data: dict, settings) -> int:
@@ -42,12 +36,16 @@ def _size(data: dict, settings) -> int:
 
 @router.post(
     "/v1/bake",
-    openapi_extra=BAKE_BODY,
+    operation_id="bake",
+    openapi_extra=json_body(BakeRequest),
     status_code=201,
+    response_model=None,
     responses={
-        200: {"description": "the same map was baked before (the stored asset is reused)"},
-        201: {"description": "the map is stored: its asset, the scene that shows it, coverage and timings; "
+        201: {"model": BakeResult, **AS_PNG,
+              "description": "the map is stored: its asset, the scene that shows it, coverage and timings; "
                              "with Accept: image/png, the map itself"},
+        200: {"model": BakeResult, **AS_PNG, "description": "the same map was baked before (the stored asset is reused)"},
+        **errors(*BODY, *RENDERS),
     },
 )
 async def bake(request: Request, pool: PoolDep, settings: SettingsDep, assets: AssetsDep) -> Response:

@@ -16,20 +16,26 @@ from fastapi import APIRouter, Request, Response
 from server.api.body import read_json
 from server.api.deps import AssetsDep, JobsDep, SettingsDep
 from server.api.errors import render_failed_message
-from server.api.openapi import SCENE_REF, body, object_of
+from server.api.openapi import BODY, binary, errors, header, json_body
+from server.api.requests import BatchRequest
 from server.errors import RenderFailed, ShadeplayError
 from server.scene.parse import parse_scene
 
 router = APIRouter(tags=["render"])
 
-BATCH_BODY = body(object_of({"scenes": {"type": "array", "items": SCENE_REF}}, ["scenes"]))
-
-
 @router.post(
     "/v1/render/batch",
-    openapi_extra=BATCH_BODY,
+    operation_id="renderBatch",
+    openapi_extra=json_body(BatchRequest),
     response_class=Response,
-    responses={200: {"content": {"application/zip": {}}, "description": "NNN.png per scene and manifest.json"}},
+    responses={
+        200: binary("a ZIP: NNN.png per rendered scene and manifest.json (the BatchManifest schema), which "
+                    "gives each scene's status and, for a failed one, its error",
+                    "application/zip",
+                    headers={"X-Shadeplay-Failed": header("how many scenes failed", required=True),
+                             "Content-Disposition": header('attachment; filename="renders.zip"', required=True)}),
+        **errors(*BODY),
+    },
 )
 async def render_batch(request: Request, jobs: JobsDep, settings: SettingsDep, assets: AssetsDep) -> Response:
     body = await read_json(request, settings.max_body_bytes)

@@ -9,7 +9,9 @@ from fastapi.responses import JSONResponse
 
 from server.api.body import read_json
 from server.api.deps import AssetsDep, JobsDep, RenderDep, SettingsDep
-from server.api.openapi import SCENE_REF, body, object_of
+from server.api.models import Comparison, GradeResult, Job, JobQueued
+from server.api.openapi import BODY, RENDERS, errors, json_body
+from server.api.requests import CompareRequest, GradeRequest
 from server.encode import decode_png
 from server.errors import ShadeplayError, invalid
 from server.quality.grading import check_request, grade, tolerance_of
@@ -18,23 +20,6 @@ from server.scene.parse import parse_scene
 
 router = APIRouter(tags=["grading"])
 
-GRADE_BODY = body(
-    object_of(
-        {
-            "submission": {"type": "object", "description": "scene fields laid over each scene, e.g. {\"shader\": {...}}"},
-            "reference": {"type": "object", "description": "scene fields (a built-in variant or shader), or {\"image\": id} / {\"images\": [ids]}"},
-            "scenes": {"type": "array", "maxItems": 32, "items": SCENE_REF},
-            "metric": {"type": "string", "enum": ["flip", "psnr", "max_abs", "ssim"], "default": "flip"},
-            "threshold": {"type": "number"},
-            "tolerance": {"type": "integer", "minimum": 0, "maximum": 255, "default": 2},
-            "async": {"type": "boolean", "default": False},
-        },
-        ["submission", "reference"],
-    )
-)
-COMPARE_BODY = body(
-    object_of({"a": SCENE_REF, "b": SCENE_REF, "tolerance": {"type": "integer", "minimum": 0, "maximum": 255, "default": 2}}, ["a", "b"])
-)
 
 
 def renderer_fn(service):
@@ -44,7 +29,19 @@ def renderer_fn(service):
     return render
 
 
-@router.post("/v1/grade", openapi_extra=GRADE_BODY, responses={202: {"description": "queued: see GET /v1/jobs/{id}"}})
+@router.post(
+    "/v1/grade",
+    operation_id="grade",
+    openapi_extra=json_body(GradeRequest),
+    response_model=None,
+    responses={
+        200: {"model": GradeResult, "description": "the grade: per scene its scores, heatmap and pass or fail "
+                                                   "(a scene that could not be graded carries its error)"},
+        202: {"model": JobQueued, "description": 'with "async": true, the job to poll at GET /v1/jobs/{id}',
+              "links": {"getJob": {"operationId": "getJob", "parameters": {"job_id": "$response.body#/job"}}}},
+        **errors(*BODY, 503),
+    },
+)
 async def grade_route(request: Request, service: RenderDep, settings: SettingsDep, assets: AssetsDep, jobs: JobsDep):
     req = check_request(await read_json(request, settings.max_body_bytes), settings.max_grade_scenes)
     if req["async"]:
@@ -53,7 +50,7 @@ async def grade_route(request: Request, service: RenderDep, settings: SettingsDe
     return await grade(req, service, settings, assets, concurrency=service.processes)  # pairs graded on the render processes
 
 
-@router.get("/v1/jobs/{job_id}")
+@router.get("/v1/jobs/{job_id}", operation_id="getJob", response_model=None, responses={200: {"model": Job}, **errors(404)})
 async def job(job_id: str, jobs: JobsDep) -> dict:
     found = await jobs.get(job_id)
     if found is None:
@@ -61,7 +58,8 @@ async def job(job_id: str, jobs: JobsDep) -> dict:
     return found
 
 
-@router.post("/v1/compare", openapi_extra=COMPARE_BODY)
+@router.post("/v1/compare", operation_id="compare", openapi_extra=json_body(CompareRequest), response_model=None,
+             responses={200: {"model": Comparison}, **errors(*BODY, *RENDERS)})
 async def compare_route(request: Request, service: RenderDep, settings: SettingsDep, assets: AssetsDep) -> dict:
     body = await read_json(request, settings.max_body_bytes)
     if not isinstance(body, dict) or not {"a", "b"} <= set(body) or set(body) - {"a", "b", "tolerance"}:

@@ -6,12 +6,14 @@ from __future__ import annotations
 from fastapi import APIRouter, Request, Response
 
 from server.api.deps import JobsDep, MetricsDep, PoolDep
+from server.api.models import Health, Liveness, Readiness
+from server.api.openapi import RENDERS, errors
 from server.errors import ShadeplayError
 
 router = APIRouter(tags=["health"])
 
 
-@router.get("/livez")
+@router.get("/livez", operation_id="getLiveness", response_model=None, responses={200: {"model": Liveness}})
 async def livez(request: Request, jobs: JobsDep) -> dict:
     """Liveness, for a container's HEALTHCHECK: answered by the web process itself, with no
     job sent to a render process, so it never waits behind renders.  How many render
@@ -20,14 +22,14 @@ async def livez(request: Request, jobs: JobsDep) -> dict:
     return {"status": "alive", "render_processes": pool.alive if pool is not None else 0, "jobs": jobs.name}
 
 
-@router.get("/healthz")
+@router.get("/healthz", operation_id="getHealth", response_model=None, responses={200: {"model": Health}, **errors(*RENDERS)})
 async def healthz(pool: PoolDep) -> dict:
     # Asked of a live worker, so a service whose render processes cannot answer is not "ok".
     info = await pool.info()
     return {"status": "ok", "workers": pool.size, "worker_pids": pool.pids, "restarts": pool.restarts, "gl": info}
 
 
-@router.get("/readyz")
+@router.get("/readyz", operation_id="getReadiness", response_model=None, responses={200: {"model": Readiness}, **errors(503)})
 async def readyz(pool: PoolDep) -> dict:
     """Ready once a render process has rendered (each one renders a warm-up scene first)."""
     if pool.rendered < 1:
@@ -35,6 +37,7 @@ async def readyz(pool: PoolDep) -> dict:
     return {"status": "ready", "rendered": pool.rendered}
 
 
-@router.get("/metrics", response_class=Response, responses={200: {"content": {"text/plain": {}}}})
+@router.get("/metrics", operation_id="getMetrics", response_class=Response,
+            responses={200: {"description": "Prometheus' text format", "content": {"text/plain": {"schema": {"type": "string"}}}}})
 async def metrics(m: MetricsDep) -> Response:
     return Response(m.render(), media_type=m.content_type)

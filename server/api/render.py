@@ -14,7 +14,7 @@ from fastapi import APIRouter, Request, Response
 
 from server.api.body import read_json
 from server.api.deps import AssetsDep, RenderDep, SettingsDep
-from server.api.openapi import SCENE_REF, body
+from server.api.openapi import BODY, RENDERS, SCENE_REF, binary, body, errors, header
 from server.config import Settings
 from server.encode import DEFAULT_JPEG_QUALITY, MEDIA_TYPES
 from server.errors import ShadeplayError, invalid
@@ -111,13 +111,31 @@ def etag_matches(if_none_match: str | None, etag: str) -> bool:
     return etag in tags
 
 
+RENDER_HEADERS = {
+    "ETag": header("the image's tag: send it as If-None-Match to get 304 instead of the same image", required=True),
+    "Cache-Control": header("no-cache: revalidate with If-None-Match", required=True),
+    "Vary": header("Accept", required=True),
+    "Server-Timing": header("the phases' times: " + ", ".join(TIMING_PHASES) + ", and cache;desc=\"hit\"", required=True),
+    "X-Shadeplay-Cache": header("hit or miss (of the image cache)", required=True),
+    "X-Shadeplay-Samples": header("samples per pixel", required=True),
+    "X-Shadeplay-Program": header("compiled (this render compiled its program) or cached", required=True),
+    "X-Shadeplay-Pixels-Per-Triangle": header("covered pixels per drawn triangle", required=True),
+    "X-Shadeplay-Warning": header("the scene's warnings, one per | (sent only when there are some)"),
+}
+
+
 @router.post(
     "/v1/render",
+    operation_id="render",
     openapi_extra=RENDER_BODY,
     response_class=Response,
     responses={
-        200: {"content": {"image/png": {}, "image/webp": {}, "image/jpeg": {}}, "description": "the rendered image"},
-        304: {"description": "not modified"},
+        200: binary("the rendered image: PNG (8 or 16 bits, as the scene asks) unless Accept prefers "
+                    "image/webp or image/jpeg (8-bit previews, ?quality=)",
+                    "image/png", "image/webp", "image/jpeg", headers=RENDER_HEADERS),
+        304: {"description": "not modified: If-None-Match named this request's ETag (no render was done)",
+              "headers": {k: RENDER_HEADERS[k] for k in ("ETag", "Server-Timing", "Vary")}},
+        **errors(*BODY, *RENDERS),
     },
 )
 async def render(request: Request, renderer: RenderDep, settings: SettingsDep, assets: AssetsDep) -> Response:

@@ -5,6 +5,8 @@ from __future__ import annotations
 from fastapi import APIRouter, Request
 
 from server.api.deps import AssetsDep, SettingsDep
+from server.api.models import ShaderProgram
+from server.api.openapi import BODY, errors
 from server.api.render import SCENE_BODY
 from server.api.body import read_json
 from server.scene.parse import parse_scene
@@ -14,7 +16,8 @@ from server.shading.features import FeatureKey
 router = APIRouter(tags=["shading"])
 
 
-@router.post("/v1/shader", openapi_extra=SCENE_BODY)
+@router.post("/v1/shader", operation_id="composeShader", openapi_extra=SCENE_BODY, response_model=None,
+             responses={200: {"model": ShaderProgram}, **errors(*BODY)})
 async def shader(request: Request, settings: SettingsDep, assets: AssetsDep) -> dict:
     scene = parse_scene(await read_json(request, settings.max_body_bytes), settings, assets=assets)
     key = FeatureKey.of(scene)

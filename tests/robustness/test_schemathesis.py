@@ -55,6 +55,10 @@ heavy_app = create_app(Settings(workers=1, asset_dir=f"{_dir}/a", jobs_db=f"{_di
                                 max_queue=256, log_level="WARNING"))
 
 
+# Its own document: the limits it is built with are written into the scene's schema.
+heavy_schema = schemathesis.openapi.from_dict(heavy_app.openapi())
+
+
 @pytest.fixture(scope="module")
 def heavy_client():
     with TestClient(heavy_app, base_url="http://testserver") as c:
@@ -79,7 +83,7 @@ def test_no_server_errors_and_documented_responses(case, client):
     _check(case, client)
 
 
-@schema.include(path=HEAVY).parametrize()
+@heavy_schema.include(path=HEAVY).parametrize()
 @settings(max_examples=EXAMPLES, deadline=None, suppress_health_check=list(HealthCheck), derandomize=True)
 def test_grading_operations(case, heavy_client):
     _check(case, heavy_client)
