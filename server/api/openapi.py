@@ -139,6 +139,8 @@ def scene_components(settings: Settings) -> dict[str, dict]:
                                       f"(SHADEPLAY_MAX_{side.upper()}); width × height at most "
                                       f"{settings.max_pixels} (SHADEPLAY_MAX_PIXELS)")
     props["lights"]["maxItems"] = min(props["lights"].get("maxItems", settings.max_lights), settings.max_lights)
+    if not required:
+        del schema["required"]
     preset = components["Material"]["properties"]["preset"]
     for option in preset.get("anyOf", [preset]):
         if option.get("type") == "string":
