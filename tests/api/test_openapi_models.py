@@ -239,6 +239,8 @@ REFUSED = [
     ("/v1/grade", R.GradeRequest, {"submission": {}, "reference": {}, "tolerance": 256}),
     ("/v1/grade", R.GradeRequest, {"submission": {}, "reference": {}, "scenes": []}),
     ("/v1/grade", R.GradeRequest, {"submission": {}, "reference": {}, "threshold": "high"}),
+    ("/v1/grade", R.GradeRequest, {"submission": {}, "reference": {"image": 5}}),  # a 500 once
+    ("/v1/grade", R.GradeRequest, {"submission": {}, "reference": {"images": [[None, None]]}}),
     ("/v1/compare", R.CompareRequest, {"a": SCENE}),
     ("/v1/compare", R.CompareRequest, {"a": SCENE, "b": SCENE, "c": SCENE}),
     ("/v1/render/batch", R.BatchRequest, {"scenes": []}),
