@@ -285,9 +285,9 @@ def _shadeplay(scene: Scene, key: FeatureKey) -> dict[str, object]:
         else Missing("it is bound only when the scene sets environment.reflect")
     )
     if scene.lighting == "cel":
-        u["u_toon_lut#sampler"] = Sampler("color", (0.0, 0.0, 0.0))  # bound by the renderer
+        u["u_toon_lut#sampler"] = Sampler("color", (0.0, 0.0, 0.0))  # bound by server/gpu/binding.py
     if key.environment == "prefiltered":
-        u["u_env_lod"] = 0.0  # written by the renderer
+        u["u_env_lod"] = 0.0  # written by server/gpu/binding.py
     return u
 
 
@@ -371,7 +371,7 @@ def plan(program: moderngl.Program, key: FeatureKey, scene: Scene) -> Plan:
     if errors:
         raise interface_error(errors)
     if key.dialect == "shadeplay":
-        samplers = {}  # checked only: the renderer binds shadeplay's own samplers
+        samplers = {}  # checked only: server/gpu/binding.py binds shadeplay's own samplers
     return Plan(attributes, values, samplers, own_uniforms_only=key.dialect != "shadeplay")
 
 

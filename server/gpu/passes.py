@@ -16,7 +16,7 @@ step a function of its own:
    coverage and the float image, averaged down from a supersampled target.
 
 The passes measure (covered pixels); what a measure means to a user (a warning) is the
-caller's to say (server/worker/warnings.py).
+caller's to say (server/worker/render_warnings.py).
 """
 
 from __future__ import annotations
@@ -34,7 +34,7 @@ from server.gpu.meshes import GpuMesh
 from server.gpu.resources import GPUResources, Targets
 from server.gpu.uniforms import scene_uniforms, write_uniforms
 from server.scene.schema import Scene
-from server.shading.features import FeatureKey, OutlineKey, skybox_key
+from server.shading.features import FeatureKey, OutlineKey, ProgramKey, skybox_key
 from server.shading.uber import UBER
 
 
@@ -42,12 +42,13 @@ from server.shading.uber import UBER
 class Programs:
     """The programs one render draws with."""
 
-    key: object  # the mesh program's cache key: the scene's FeatureKey, or UBER
+    key: ProgramKey  # the mesh program's cache key: the scene's FeatureKey, or UBER
     mesh: moderngl.Program
     outline: moderngl.Program | None
     skybox: moderngl.Program | None
     compiled: bool  # any of them compiled for this render
     student: bool  # the mesh program runs a student's stage
+    uber: bool  # the mesh program is the uber-shader: every buffer, switch and sampler
 
 
 def programs_for(gpu: GPUResources, scene: Scene, key: FeatureKey, uber: bool = False) -> Programs:
@@ -63,7 +64,7 @@ def programs_for(gpu: GPUResources, scene: Scene, key: FeatureKey, uber: bool = 
     if key.skybox:
         skybox, skybox_compiled = gpu.program(skybox_key(scene))
         compiled = compiled or skybox_compiled
-    return Programs(program_key, program, outline, skybox, compiled, bool(student))
+    return Programs(program_key, program, outline, skybox, compiled, bool(student), uber)
 
 
 @dataclass
@@ -71,10 +72,12 @@ class MeshDraw:
     vao: moderngl.VertexArray
     mesh: GpuMesh
     uniforms: dict[str, object]  # the scene's, for the outline and skybox passes
+    # A mirroring model matrix (negative determinant) turns the triangles' winding around.
+    mirrored: bool
 
 
-def mesh_setup(gpu: GPUResources, scene: Scene, key: FeatureKey, programs: Programs, uber: bool = False) -> MeshDraw:
-    program = programs.mesh
+def mesh_setup(gpu: GPUResources, scene: Scene, key: FeatureKey, programs: Programs) -> MeshDraw:
+    program, uber = programs.mesh, programs.uber
     # A student's program is checked against the interface before anything is drawn.
     plan = interface.plan(program, key, scene) if programs.student else None
     needs = plan.buffers if plan is not None else set()
@@ -92,7 +95,8 @@ def mesh_setup(gpu: GPUResources, scene: Scene, key: FeatureKey, programs: Progr
         uniforms = write_scene(gpu, scene, key, program, uber)
         if plan is not None:
             write_student(gpu, plan, program)
-    return MeshDraw(vao, gpu_mesh, uniforms)
+    mirrored = bool(np.linalg.det(np.asarray(uniforms["u_model"])[:3, :3]) < 0)
+    return MeshDraw(vao, gpu_mesh, uniforms, mirrored)
 
 
 @dataclass
@@ -109,7 +113,9 @@ class Frame:
         return reversed_z_clip() if self.reversed_z else contextlib.nullcontext()
 
 
-def begin_frame(gpu: GPUResources, scene: Scene, samples: int) -> Frame:
+def begin_frame(gpu: GPUResources, scene: Scene, samples: int, mirrored: bool = False) -> Frame:
+    """``mirrored``: the model mirrors, so its outside winds clockwise on screen; the frame's
+    front face follows (the outline culls by it, a student's gl_FrontFacing reads it)."""
     ctx, q = gpu.ctx, scene.quality
     ss = q.supersample
     width, height = scene.width * ss, scene.height * ss
@@ -118,6 +124,7 @@ def begin_frame(gpu: GPUResources, scene: Scene, samples: int) -> Frame:
     targets.fbo.use()
     ctx.viewport = (0, 0, width, height)
     ctx.enable_only(moderngl.DEPTH_TEST)
+    ctx.front_face = "cw" if mirrored else "ccw"
     r, g, b = (min(c, 1.0) for c in scene.background)
     # Reversed Z: the far plane is depth 0, and nearer means greater.
     far_depth, nearer = (0.0, ">") if reversed_z else (1.0, "<")
@@ -136,13 +143,9 @@ def outline_pass(gpu: GPUResources, scene: Scene, frame: Frame, program, uniform
     hull_key, hull_mesh = gpu.mesh(scene.mesh, flat=False)
     write_uniforms(program, uniforms)
     ctx.enable(moderngl.CULL_FACE)
-    # A mirroring model matrix (negative determinant) turns the winding around.
-    mirrored = np.linalg.det(np.asarray(uniforms["u_model"])[:3, :3]) < 0
-    ctx.front_face = "cw" if mirrored else "ccw"
-    ctx.cull_face = "front"
+    ctx.cull_face = "front"  # front as begin_frame set it, for a mirrored model too
     gpu.vertex_array(OutlineKey(), program, hull_key, hull_mesh).render(moderngl.TRIANGLES, vertices=hull_mesh.vertex_count)
     ctx.disable(moderngl.CULL_FACE)
-    ctx.front_face = "ccw"  # GL's default again: a student's gl_FrontFacing depends on it
 
 
 def mesh_pass(draw: MeshDraw) -> None:
@@ -187,7 +190,9 @@ def read_back(frame: Frame) -> Image:
         raw = source.read(components=4, alignment=1, dtype="f4")
         linear = box_average(np.frombuffer(raw, dtype=np.float32).reshape(frame.height, frame.width, 4)[::-1], ss)
     if linear is None:
-        return Image(np.ascontiguousarray(rgba[..., :3]), rgba[..., 3], None, float(rgba[..., 3].sum(dtype=np.uint64)) / 255.0)
+        # A copy, not ascontiguousarray: numpy calls a flipped 1-pixel-wide view contiguous
+        # and hands it on with its negative strides, which the PNG encoder refuses.
+        return Image(rgba[..., :3].copy(), rgba[..., 3], None, float(rgba[..., 3].sum(dtype=np.uint64)) / 255.0)
     # The shaders clamp, but blending of MSAA samples and the background may not.
     linear = np.clip(linear, 0.0, 1.0)
     pixels = np.round(linear[..., :3] * 255.0).astype(np.uint8)

@@ -1,7 +1,7 @@
 """Compiled programs, one per program key (``ProgramKey``: a FeatureKey, ...) per GL context.
 
 pyrender keys its cache on the context and the sorted defines; here the cache belongs to
-the context's renderer, so the key alone is enough.  Built-in keys are few and kept;
+the context's GPU resources (server/gpu/resources.py), so the key alone is enough.  Built-in keys are few and kept;
 programs with a student's source are kept in a bounded LRU (a class can send hundreds).
 A student's compile or link error becomes a ``shader_compile_error`` naming stage and line.
 """
@@ -96,7 +96,7 @@ class ProgramCache:
 
     def _evict(self, key: ProgramKey, program: moderngl.Program) -> None:
         if self.on_evict is not None:
-            self.on_evict(key)  # the renderer drops its vertex arrays of this program first
+            self.on_evict(key)  # the GPU resources drop their vertex arrays of this program first
         program.release()
 
     def get(self, key: ProgramKey) -> tuple[moderngl.Program, bool]:

@@ -6,7 +6,7 @@ next (programs, meshes, textures, vertex arrays, targets) are one
 server/gpu/passes.py in order (programs, mesh setup, frame, outline, mesh, skybox, resolve,
 read back); the bake (server/gpu/bake.py) draws on the same resources.  A
 :class:`RenderResult` carries measures only (covered pixels, triangles, the feature key):
-the warnings a user sees are the reporting caller's (server/worker/warnings.py).
+the warnings a user sees are the reporting caller's (server/worker/render_warnings.py).
 
 ``programs``, ``meshes``, ``textures`` and ``ibl`` are the resources' caches, read by the
 GLSL harness, the benches and the tests.
@@ -108,10 +108,10 @@ class Renderer:
         programs = programs_for(gpu, scene, key, self.uber)
         t1 = time.perf_counter()
         timings["compile"] = (t1 - t0) * 1e3
-        draw = mesh_setup(gpu, scene, key, programs, self.uber)
+        draw = mesh_setup(gpu, scene, key, programs)
         # llvmpipe offers 4 samples at most; a request for more gets the most there is.
         samples = min(scene.msaa, gpu.info["max_samples"])
-        frame = begin_frame(gpu, scene, samples)
+        frame = begin_frame(gpu, scene, samples, draw.mirrored)
         with frame.clip():
             if programs.outline is not None:
                 outline_pass(gpu, scene, frame, programs.outline, draw.uniforms)

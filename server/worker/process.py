@@ -65,7 +65,7 @@ def _scene(scene):
 def render_job(renderer, scene, fmt: dict | None = None) -> tuple:
     """A scene (a validated Scene, or its dict) -> (image bytes, meta); PNG unless ``fmt``."""
     from server.encode import encode_image
-    from server.worker.warnings import render_warnings
+    from server.worker.render_warnings import render_warnings
 
     scene = _scene(scene)
     result = renderer.render(scene)

@@ -14,7 +14,7 @@ from server.assets.store import cubemap_asset
 from server.encode import decode_png16, encode_png
 from server.reference import reference_image
 from server.scene.parse import parse_scene
-from server.worker.warnings import render_warnings
+from server.worker.render_warnings import render_warnings
 from tests.support import interior, smooth_sky
 
 BASE = dict(
@@ -162,5 +162,5 @@ def test_pixels_per_triangle_matches_the_sphere_silhouette(renderer):
         expected = math.pi * radius**2 / (20 * 4**subdivisions)
         assert result.pixels_per_triangle == pytest.approx(expected, rel=0.01)
         # The lecture's threshold: fewer than 5 pixels per triangle is too complex a mesh.
-        warnings = render_warnings(result)  # the render process's policy (server/worker/warnings.py)
+        warnings = render_warnings(result)  # the render process's policy (server/worker/render_warnings.py)
         assert bool(warnings) == (expected < 5), (expected, warnings)
