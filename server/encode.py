@@ -41,6 +41,8 @@ _RGB = 2  # PNG colour type: truecolour
 
 def encode_png(pixels: np.ndarray) -> bytes:
     """``pixels``: (H, W, 3) uint8, or uint16 for a 16-bit PNG; row 0 at the top."""
+    if min(pixels.strides) < 0:
+        pixels = pixels.copy()  # libpng takes rows in memory order; a flipped view is copied
     if pixels.dtype == np.uint16:
         return frame_png(pixels, "up", lambda data: isal_zlib.compress(data, 1))
     return imagecodecs.png_encode(

@@ -96,6 +96,15 @@ def test_a_strided_view_encodes_as_its_values():
     assert np.array_equal(decode_png16(encode_png(deep)), deep)
 
 
+@pytest.mark.parametrize("shape", [(1, 1), (1, 7), (5, 1)])
+def test_a_flipped_view_one_pixel_thin_encodes(shape):
+    """numpy calls a flipped view 1 pixel high or wide contiguous, negative strides and all
+    (np.ascontiguousarray hands it back as it is); libpng must still get rows it can read."""
+    for dtype, decode in ((np.uint8, decode_png), (np.uint16, decode_png16)):
+        view = noise((*shape, 4), dtype, 7)[::-1, :, :3]
+        assert np.array_equal(decode(encode_png(view)), view)
+
+
 def test_webp_lossless_is_exact_and_lossy_is_close():
     image = render_like(64)
     assert np.array_equal(decode_png(encode_webp(image)), image)
