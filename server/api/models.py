@@ -285,7 +285,7 @@ class BatchManifest(Answer):
 
 
 class TradeoffPoint(Answer):
-    settings: dict[str, int | str] = Field(description="knob -> the value of this point")
+    settings: dict[str, bool | int | str] = Field(description="knob -> the value of this point (msaa may be a bool, as in the scene)")
     scene: Scene = Field(description="the scene as rendered at this point")
     bake_ms: float | SkipJsonSchema[None] = absent("with the bake knob: the bake's time")
     time_ms: float = Field(description="median over the repeats")
