@@ -47,7 +47,7 @@ schema: setup
 	@$(BIN)/python -m server schema
 
 bench: setup
-	$(BIN)/python -m pip install --quiet -r bench/requirements.txt
+	$(BIN)/python -m pip install --quiet --require-hashes --no-deps -r requirements/bench.txt
 	$(BIN)/python -m bench.run $(ARGS)
 
 clean:

@@ -17,7 +17,7 @@ to the same pixels.  Candidates:
   lossless WebP (Pillow, method 0) — not PNG, for comparison;
 * ``pypng``: today's 16-bit encoder.
 
-zlib-ng is a bench-only dependency (bench/requirements.txt): without it, its rows are left
+zlib-ng is a bench-only dependency (requirements/bench.txt): without it, its rows are left
 out, and the run says so.  ``--smoke``: 64², one repeat.
 """
 
@@ -49,7 +49,7 @@ from server.scene.parse import parse_scene
 
 try:
     import zlib_ng.zlib_ng as zlib_ng
-except ImportError:  # bench-only (bench/requirements.txt): its rows are left out
+except ImportError:  # bench-only (requirements/bench.txt): its rows are left out
     zlib_ng = None
 
 
@@ -178,7 +178,7 @@ def main() -> None:
     if args.smoke:
         args.sides, args.repeats = [64], 1
     if zlib_ng is None:
-        print("zlib-ng is not installed (pip install -r bench/requirements.txt): its rows are left out")
+        print("zlib-ng is not installed (make bench, or pip install --require-hashes --no-deps -r requirements/bench.txt): its rows are left out")
     rows = []
     for (scene, side, bits), px in images(args.sides).items():
         reps = args.repeats if side <= 1024 else max(3, args.repeats // 2)

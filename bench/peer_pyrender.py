@@ -9,7 +9,7 @@ tangents; pyrender has no environment reflection, so that part of a scene is lef
 
 Prints one JSON object: per-repeat milliseconds for render (draw + readback, which
 pyrender does together) and for the same PNG encode the service uses.  pyrender is a
-bench-only dependency (bench/requirements.txt); ``--smoke`` prepares a 32² scene's mesh
+bench-only dependency (requirements/bench.txt); ``--smoke`` prepares a 32² scene's mesh
 and textures and stops before pyrender, saying so, so that it runs without it.
 """
 
@@ -60,7 +60,7 @@ def main() -> None:
     try:
         import pyrender
     except ImportError as exc:
-        sys.exit(f"pyrender is not installed (pip install -r bench/requirements.txt): {exc}")
+        sys.exit(f"pyrender is not installed (make bench, or pip install --require-hashes --no-deps -r requirements/bench.txt): {exc}")
     textures = {}
     if normal_image is not None:
         textures["normalTexture"] = pyrender.Texture(source=normal_image, source_channels="RGB")

@@ -1,8 +1,8 @@
 #!/bin/sh
 # Refreshes the hash-pinned lock files from pyproject.toml's ranges:
 #   requirements/runtime.txt  the service's dependencies (docker/Dockerfile installs these)
-#   requirements/test.txt     the same plus the test extras and requirements/test.in (make run,
-#                             make test and so CI)
+#   requirements/test.txt     the same plus the test extras (make run, make test and so CI)
+#   requirements/bench.txt    the test lock's versions plus the bench extra (make bench)
 # Both pin every package, transitive ones included, to one version with the sha256 of each
 # of its files on the index, and are installed with pip's --require-hashes.
 #
@@ -25,5 +25,7 @@ fi
 set -- --python-version 3.11 --python-platform x86_64-unknown-linux-gnu --generate-hashes \
     --custom-compile-command "scripts/lock.sh" --quiet "$@"
 "$tools/bin/uv" pip compile pyproject.toml -o requirements/runtime.txt "$@"
-"$tools/bin/uv" pip compile pyproject.toml requirements/test.in --extra test -o requirements/test.txt "$@"
-echo "requirements/runtime.txt: $(grep -c '^[A-Za-z0-9]' requirements/runtime.txt) packages; requirements/test.txt: $(grep -c '^[A-Za-z0-9]' requirements/test.txt)"
+"$tools/bin/uv" pip compile pyproject.toml --extra test -o requirements/test.txt "$@"
+# The benches run in the test venv: the test lock's versions are kept (constraints).
+"$tools/bin/uv" pip compile pyproject.toml --extra test --extra bench -c requirements/test.txt -o requirements/bench.txt "$@"
+for f in runtime test bench; do echo "requirements/$f.txt: $(grep -c '^[A-Za-z0-9]' requirements/$f.txt) packages"; done

@@ -30,10 +30,10 @@ def lock(name: str) -> dict[str, tuple[str, list[str]]]:
     return out
 
 
-RUNTIME, TEST = lock("runtime.txt"), lock("test.txt")
+RUNTIME, TEST, BENCH = lock("runtime.txt"), lock("test.txt"), lock("bench.txt")
 
 
-@pytest.mark.parametrize("name", ["runtime.txt", "test.txt"])
+@pytest.mark.parametrize("name", ["runtime.txt", "test.txt", "bench.txt"])
 def test_every_package_is_pinned_with_hashes(name):
     text = (ROOT / "requirements" / name).read_text()
     entries = [line for line in text.splitlines() if re.match(r"[A-Za-z0-9]", line)]
@@ -46,18 +46,27 @@ def test_runtime_lock_is_the_test_locks_versions():
     assert {n: v for n, (v, _) in RUNTIME.items()} == {n: TEST[n][0] for n in RUNTIME}
 
 
-@pytest.mark.parametrize("spec", PROJECT["dependencies"] + PROJECT["optional-dependencies"]["test"])
+def test_bench_lock_is_the_test_lock_and_the_bench_extra():
+    """make bench installs requirements/bench.txt into the test venv: every tested version is
+    kept, and what it adds is the bench extra and what that needs."""
+    assert {n: TEST[n] for n in TEST} == {n: BENCH[n] for n in TEST}
+    extra = {canonicalize_name(Requirement(s).name) for s in PROJECT["optional-dependencies"]["bench"]}
+    assert extra <= set(BENCH) - set(TEST)
+
+
+@pytest.mark.parametrize("spec", PROJECT["dependencies"] + PROJECT["optional-dependencies"]["test"] + PROJECT["optional-dependencies"]["bench"])
 def test_each_range_is_met_by_the_lock_and_capped(spec):
     req = Requirement(spec)
     name = canonicalize_name(req.name)
     runtime = spec in PROJECT["dependencies"]
-    assert name in TEST and (not runtime or name in RUNTIME), f"{req.name} is not locked: run scripts/lock.sh"
-    assert Version(TEST[name][0]) in req.specifier, f"{req.name}=={TEST[name][0]} is outside {req.specifier}"
+    locked = BENCH if spec in PROJECT["optional-dependencies"]["bench"] else TEST
+    assert name in locked and (not runtime or name in RUNTIME), f"{req.name} is not locked: run scripts/lock.sh"
+    assert Version(locked[name][0]) in req.specifier, f"{req.name}=={locked[name][0]} is outside {req.specifier}"
     uppers = [s for s in req.specifier if s.operator == "<"]
     assert uppers, f"{req.name}: no cap on an untested major"
     floor = min(Version(s.version) for s in req.specifier if s.operator == ">=")
-    assert floor.release[:2] == Version(TEST[name][0]).release[:2] or floor == Version(TEST[name][0]), (
-        f"{req.name}: the floor {floor} is not the tested {TEST[name][0]}")
+    assert floor.release[:2] == Version(locked[name][0]).release[:2] or floor == Version(locked[name][0]), (
+        f"{req.name}: the floor {floor} is not the tested {locked[name][0]}")
 
 
 def test_the_environment_is_the_test_lock():
