@@ -29,18 +29,6 @@ def renderer_fn(service):
     return render
 
 
-def check_reference_images(req: dict) -> dict:
-    """The reference's image ids are strings (check_request checks the list's length only):
-    any other value named no asset and failed the lookup with a 500."""
-    ref = req["reference"]
-    if "image" in ref and ref["image"] and not isinstance(ref["image"], str):
-        raise invalid(["reference", "image"], "an uploaded image asset's id (a string)")
-    for i, image_id in enumerate(ref.get("images") or []):
-        if image_id and not isinstance(image_id, str):
-            raise invalid(["reference", "images", i], "an uploaded image asset's id (a string)")
-    return req
-
-
 @router.post(
     "/v1/grade",
     operation_id="grade",
@@ -55,7 +43,7 @@ def check_reference_images(req: dict) -> dict:
     },
 )
 async def grade_route(request: Request, service: RenderDep, settings: SettingsDep, assets: AssetsDep, jobs: JobsDep):
-    req = check_reference_images(check_request(await read_json(request, settings.max_body_bytes), settings.max_grade_scenes))
+    req = check_request(await read_json(request, settings.max_body_bytes), settings.max_grade_scenes)
     if req["async"]:
         job_id = await jobs.create("grade", req, len(req["scenes"]))
         return JSONResponse({"job": job_id, "status": "queued", "url": f"/v1/jobs/{job_id}"}, status_code=202)

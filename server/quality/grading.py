@@ -71,6 +71,12 @@ def check_request(body: Any, max_scenes: int = MAX_SCENES) -> dict:
     ref = body["reference"]
     if "images" in ref and (not isinstance(ref["images"], list) or len(ref["images"]) != len(scenes)):
         raise invalid(["reference", "images"], "one reference image id per scene")
+    # An id that is no string names no asset (the lookup would fail with a 500).
+    if ref.get("image") and not isinstance(ref["image"], str):
+        raise invalid(["reference", "image"], "an uploaded image asset's id (a string)")
+    for i, image_id in enumerate(ref.get("images") or []):
+        if image_id and not isinstance(image_id, str):
+            raise invalid(["reference", "images", i], "an uploaded image asset's id (a string)")
     return {"submission": body["submission"], "reference": ref, "scenes": scenes, "metric": metric,
             "threshold": float(threshold), "tolerance": tolerance, "async": bool(body.get("async", False))}
 

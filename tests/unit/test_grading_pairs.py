@@ -54,3 +54,18 @@ def test_repeated_pairs_are_graded_once_and_answered_alike():
     first = {k: v for k, v in out["scenes"][0].items() if k != "index"}
     assert all({k: v for k, v in s.items() if k != "index"} == first for s in out["scenes"])
     assert out["scenes"][0]["max_abs"] == 1
+
+
+@pytest.mark.parametrize("reference, loc", [
+    ({"image": 5}, ["reference", "image"]),
+    ({"image": {"id": "x"}}, ["reference", "image"]),
+    ({"images": ["sha256:ab", 7]}, ["reference", "images", 1]),
+])
+def test_a_reference_image_id_that_is_no_string_is_refused_by_field(reference, loc):
+    """Once a 500 (the asset lookup of a number): the request's check names the field."""
+    from server.errors import ShadeplayError
+
+    scenes = [{}] * len(reference.get("images", [None]))
+    with pytest.raises(ShadeplayError) as e:
+        check_request({"submission": {}, "reference": reference, "scenes": scenes})
+    assert e.value.status == 422 and e.value.loc == loc and "a string" in str(e.value)
