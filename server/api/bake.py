@@ -14,7 +14,6 @@ from server.api.deps import AssetsDep, PoolDep, SettingsDep
 from server.api.models import BakeResult
 from server.api.openapi import BINARY, BODY, RENDERS, errors, header, json_body
 from server.api.requests import BakeRequest
-from server.assets.store import image_asset
 from server.encode import encode_png
 from server.errors import invalid, is_int
 from server.scene.baked import DEFAULT_BAKE_SIDE, MAX_BAKE_SIDE, MIN_BAKE_SIDE, baked_scene
@@ -60,7 +59,7 @@ async def bake(request: Request, pool: PoolDep, settings: SettingsDep, assets: A
     size = _size(data, settings)
     scene = parse_scene(data["scene"], settings, prefix=("scene",), assets=assets)
     pixels, meta = await pool.bake(scene.model_dump(mode="json"), size)
-    asset_id, created = assets.put("image", *image_asset(pixels))
+    asset_id, created = assets.put_image(pixels)
     status = 201 if created else 200
     if "image/png" in request.headers.get("accept", ""):
         return Response(encode_png(pixels), status_code=status, media_type="image/png",

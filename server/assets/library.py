@@ -6,7 +6,7 @@ import numpy as np
 
 from server.assets import builtin
 from server.assets.bump import height_to_normal
-from server.assets.store import AssetStore, unknown
+from server.assets.store import AssetStore, image_asset, unknown
 from server.geometry.primitives import TriangleMesh
 from server.lru import LRU
 
@@ -21,6 +21,11 @@ class Assets:
     def put(self, kind: str, arrays: dict, meta: dict) -> tuple[str, bool]:
         """Store an upload (content-addressed): its id, and whether it is new."""
         return self.store.put(kind, arrays, meta)
+
+    def put_image(self, pixels) -> tuple[str, bool]:
+        """Store an image made here (a baked map: (H, W, 3) uint8, row 0 at the top) as an
+        upload of it would be: its id, and whether it is new."""
+        return self.put("image", *image_asset(pixels))
 
     def ids(self) -> list[str]:
         """The uploaded assets' ids."""

@@ -163,9 +163,8 @@ def keep_baked(renderer, pixels: np.ndarray) -> str:
     """A baked map as an image asset: stored through the renderer's Assets where it has
     them (so that a scene naming it renders anywhere), else only named by its content, and
     adopted by the renderer's GPU resources (no store read to draw it); returns the id."""
-    arrays, meta = image_asset(pixels)
     assets = renderer.assets
-    asset_id = assets.put("image", arrays, meta)[0] if assets is not None else content_id("image", arrays)
+    asset_id = assets.put_image(pixels)[0] if assets is not None else content_id("image", image_asset(pixels)[0])
     renderer.gpu.adopt_image(asset_id, pixels)
     return asset_id
 
