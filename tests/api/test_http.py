@@ -106,6 +106,22 @@ def test_materials_endpoint(client):
         assert items[name]["source"] and len(items[name]["diffuse"]) == 3
 
 
+# The names of /v1/shader's "key" (and the render meta's), pinned: a client may read them.
+# Issue 18 renamed one, "attenuation" (a bool) to "attenuates" (docs/api.md).
+KEY_FIELDS = {
+    "shading", "lighting", "space", "directional_lights", "point_lights", "spot_lights", "attenuates",
+    "cel_gradient", "outline", "uv", "diffuse_map", "normal_map", "environment", "skybox", "custom_vertex",
+    "custom_fragment", "dialect", "specular_gate", "attenuate_ambient", "clamp_attenuation", "spot_soft_edge",
+    "falloff", "output",
+}
+
+
+def test_the_shader_keys_names_are_pinned(client):
+    key = _post(client, "/v1/shader", {"lights": [{"type": "point", "attenuation": {"quadratic": 1}}]}).json()["key"]
+    assert set(key) == KEY_FIELDS
+    assert key["attenuates"] is True and key["point_lights"] == 1
+
+
 def test_shader_endpoint_returns_the_program_that_runs(client, renderer):
     body = {"lights": [{"type": "directional"}], "shading": "gouraud"}
     data = _post(client, "/v1/shader", body).json()
