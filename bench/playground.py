@@ -103,7 +103,7 @@ def main() -> None:
     from playwright.sync_api import sync_playwright
 
     tmp = Path(tempfile.mkdtemp(prefix="shadeplay-bench-"))
-    server = LiveServer(workers=2, asset_dir=str(tmp / "a"), jobs_db=str(tmp / "j.db"))
+    server = LiveServer(workers=2, data_dir=tmp)
     results = {"slider": [], "orbit": []}
     try:
         with sync_playwright() as p:

@@ -49,7 +49,11 @@ def process_gone(pid: int) -> bool:
 
 
 class LiveServer:
-    def __init__(self, workers: int = 2, **env: str) -> None:
+    def __init__(self, workers: int = 2, data_dir: Path | str | None = None, **env: str) -> None:
+        """``env``: SHADEPLAY_* settings by their lower-case names; ``data_dir``: a folder for
+        the service's asset store ("a") and jobs database ("j.db"), to keep a test's own."""
+        if data_dir is not None:
+            env = {"asset_dir": str(Path(data_dir) / "a"), "jobs_db": str(Path(data_dir) / "j.db"), **env}
         self.port = free_port()
         self.url = f"http://127.0.0.1:{self.port}"
         self.log_path = Path(os.environ.get("TMPDIR", "/tmp")) / f"shadeplay-test-{self.port}.log"

@@ -192,7 +192,7 @@ def test_the_documented_folder_script_writes_a_csv(tmp_path):
     folder.mkdir()
     (folder / "alice.frag").write_text(source("correct.frag"))
     (folder / "bob.frag").write_text(source("spec_not_gated.frag"))
-    server = LiveServer(workers=2, asset_dir=str(tmp_path / "a"), jobs_db=str(tmp_path / "j.db"))
+    server = LiveServer(workers=2, data_dir=tmp_path)
     try:
         script = Path(__file__).resolve().parents[2] / "docs" / "examples" / "grade_folder.py"
         out = subprocess.run([sys.executable, str(script), str(folder), str(tmp_path / "grades.csv"), "--url", server.url],

@@ -38,7 +38,7 @@ def live(tmp_path_factory):
     from tests.live import LiveServer
 
     folder = tmp_path_factory.mktemp("openapi-client-server")
-    server = LiveServer(workers=1, asset_dir=str(folder / "a"), jobs_db=str(folder / "j.db"))
+    server = LiveServer(workers=1, data_dir=folder)
     try:
         yield server
     finally:

@@ -23,7 +23,7 @@ AXE = Path(__file__).resolve().parent / "vendor" / "axe.min.js"
 @pytest.fixture(scope="module")
 def server(tmp_path_factory):
     d = tmp_path_factory.mktemp("browser")
-    s = LiveServer(workers=2, asset_dir=str(d / "a"), jobs_db=str(d / "j.db"))
+    s = LiveServer(workers=2, data_dir=d)
     yield s
     s.stop()
 

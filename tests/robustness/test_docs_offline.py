@@ -51,7 +51,7 @@ def test_vendored_docs_assets_carry_licence_and_version(name, package):
 @pytest.fixture(scope="module")
 def live(tmp_path_factory):
     d = tmp_path_factory.mktemp("docs")
-    s = LiveServer(workers=1, asset_dir=str(d / "a"), jobs_db=str(d / "j.db"))
+    s = LiveServer(workers=1, data_dir=d)
     yield s
     s.stop()
 

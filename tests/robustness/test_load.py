@@ -28,7 +28,7 @@ def run_wrk(url: str, connections: int, seconds: int) -> dict:
 
 
 def test_below_the_queue_limit_nothing_fails(tmp_path):
-    server = LiveServer(workers=2, max_queue="64", asset_dir=str(tmp_path / "a"), jobs_db=str(tmp_path / "j.db"),
+    server = LiveServer(workers=2, max_queue="64", data_dir=tmp_path,
                         png_cache_bytes="0", log_level="WARNING")
     try:
         r = run_wrk(server.url, connections=8, seconds=8)
@@ -41,7 +41,7 @@ def test_below_the_queue_limit_nothing_fails(tmp_path):
 
 
 def test_above_the_queue_limit_the_excess_gets_503_with_retry_after(tmp_path):
-    server = LiveServer(workers=1, max_queue="2", asset_dir=str(tmp_path / "a"), jobs_db=str(tmp_path / "j.db"),
+    server = LiveServer(workers=1, max_queue="2", data_dir=tmp_path,
                         png_cache_bytes="0", log_level="WARNING")
     try:
         r = run_wrk(server.url, connections=16, seconds=5)

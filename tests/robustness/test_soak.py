@@ -30,7 +30,7 @@ def rss(pid: int) -> int:
 
 
 def test_soak_memory_and_gl_objects_stay_flat(tmp_path):
-    server = LiveServer(workers=2, asset_dir=str(tmp_path / "a"), jobs_db=str(tmp_path / "j.db"), png_cache_bytes="0",
+    server = LiveServer(workers=2, data_dir=tmp_path, png_cache_bytes="0",
                         log_level="WARNING")
     samples, errors = [], []
     try:

@@ -322,7 +322,7 @@ def test_the_service_answers_within_its_budget(tmp_path):
     # of 4.5 s (above the render timeout, as the settings require) falls between, with more
     # than a second to spare each side for a loaded machine.
     sleep_s, budget = 3.0, 4.5
-    server = LiveServer(workers=1, asset_dir=str(tmp_path / "a"), jobs_db=str(tmp_path / "j.db"), render_timeout_s="4",
+    server = LiveServer(workers=1, data_dir=tmp_path, render_timeout_s="4",
                         request_timeout_s=str(budget), test_hooks="1", png_cache_bytes="0")
     try:
         assert httpx.post(server.url + "/v1/render", json=SCENE, timeout=30).status_code == 200  # its program compiled
