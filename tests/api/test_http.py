@@ -40,7 +40,10 @@ def test_render_matches_the_reference(client):
 
 
 def test_server_timing_has_every_phase(client):
-    r = _post(client, "/v1/render", {"width": 64, "height": 64})
+    # A scene no other test renders: the session's client shares one PNG cache, and a hit
+    # has no render phases to time.
+    r = _post(client, "/v1/render", {"width": 64, "height": 64, "background": [0.29, 0.13, 0.37]})
+    assert r.headers["x-shadeplay-cache"] == "miss"
     timing = dict(re.findall(r"(\w+);dur=([0-9.]+)", r.headers["server-timing"]))
     assert set(timing) >= {"validate", "compile", "draw", "readback", "encode"}
     assert all(float(v) >= 0 for v in timing.values())

@@ -14,13 +14,13 @@ import io
 import json
 import subprocess
 import sys
-import time
 
 import numpy as np
 import pytest
 from PIL import Image
 
 from server.reference import reference_image
+from tests.live import wait_until
 from tests.support import erode, errors_255, interior, scene
 
 PACKAGE = "shadeplay_client"
@@ -163,13 +163,12 @@ def test_async_grade_and_its_job_with_the_client(sc, api, live):
     request = GradeRequest.from_dict({"submission": {"lighting": "phong"}, "reference": {}, "scenes": SCENES, "async": True})
     queued = grade.sync_detailed(client=api, body=request)
     assert queued.status_code == 202 and isinstance(queued.parsed, JobQueued)
-    deadline = time.monotonic() + 60
-    while True:
+    def finished():
         job = get_job.sync(queued.parsed.job, client=api)
         assert isinstance(job, Job)
-        if job.status in (JobStatus.DONE, JobStatus.FAILED) or time.monotonic() > deadline:
-            break
-        time.sleep(0.1)
+        return job if job.status in (JobStatus.DONE, JobStatus.FAILED) else None
+
+    job = wait_until(finished, 60, "the async grade")
     assert job.status == JobStatus.DONE
     assert job.result.score == 0.5 and [s.passed for s in job.result.scenes] == [False, True]
     assert isinstance(request.submission, Scene) and request.submission.lighting == SceneLighting.PHONG

@@ -9,7 +9,6 @@ from __future__ import annotations
 import io
 import json
 import re
-import time
 import zipfile
 
 import numpy as np
@@ -23,6 +22,7 @@ from server.api import models as M
 from server.api import requests as R
 from server.app import create_app
 from server.config import Settings
+from tests.live import wait_until
 
 OPERATION_IDS = {
     ("post", "/v1/render"): "render", ("post", "/v1/render/batch"): "renderBatch", ("post", "/v1/shader"): "composeShader",
@@ -161,8 +161,11 @@ def _answers(api):
     yield "/v1/render", "post", M.Error, api.post("/v1/render", json={"width": -1, "lights": [{"type": "nope"}]})
     yield "/v1/render", "post", M.Error, api.post("/v1/render", content=b"{")
     yield "/v1/render", "post", M.Error, api.post("/v1/render", content=b" " * (2 * 1024 * 1024))
-    yield "/v1/bake", "post", M.BakeResult, api.post("/v1/bake", json={"scene": SCENE, "size": 16})
-    yield "/v1/bake", "post", M.BakeResult, api.post("/v1/bake", json={"scene": SCENE, "size": 16})
+    # A scene no other test of this module bakes: the first bake stores its map (201), the
+    # second finds it (200), in whatever order the tests run on the module's app.
+    own = {"scene": {**SCENE, "material": {"diffuse": [0.31, 0.17, 0.23]}}, "size": 16}
+    yield "/v1/bake", "post", M.BakeResult, api.post("/v1/bake", json=own)
+    yield "/v1/bake", "post", M.BakeResult, api.post("/v1/bake", json=own)
     yield "/v1/compare", "post", M.Comparison, api.post("/v1/compare", json={"a": SCENE, "b": {**SCENE, "lighting": "phong"}})
     grade = {"submission": {"lighting": "phong"}, "reference": {},
              "scenes": [SCENE, {**SCENE, "lights": [{"type": "nope"}]}, {**SCENE, "lighting": "phong"}]}
@@ -170,12 +173,11 @@ def _answers(api):
     yield "/v1/grade", "post", M.GradeResult, api.post("/v1/grade", json={"submission": {}, "reference": {"image": uploaded.json()["id"]}, "scenes": [SCENE]})
     sweep = {"scene": {"width": 16, "height": 16}, "knobs": {"msaa": [0], "bake": [0, 16]}, "repeats": 1}
     yield "/v1/tradeoff", "post", M.TradeoffResult, api.post("/v1/tradeoff", json=sweep)
-    for _ in range(600):  # the async grade, done
+    def finished():
         job = api.get(queued.json()["url"])
-        if job.json()["status"] in ("done", "failed"):
-            break
-        time.sleep(0.1)
-    yield "/v1/jobs/{job_id}", "get", M.Job, job
+        return job if job.json()["status"] in ("done", "failed") else None
+
+    yield "/v1/jobs/{job_id}", "get", M.Job, wait_until(finished, 60, "the async grade")
     yield "/v1/jobs/{job_id}", "get", M.Error, api.get("/v1/jobs/nope")
 
 
