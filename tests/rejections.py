@@ -25,6 +25,8 @@ REJECTIONS = [
     ("near = far", {"camera": {"near": 5, "far": 5}}, ["camera", "far"]),
     ("near > far", {"camera": {"near": 10, "far": 1}}, ["camera", "far"]),
     ("zero scale", {"model": {"scale": [1, 0, 1]}}, ["model", "scale"]),
+    ("msaa false (a bool is no sample count)", {"msaa": False}, ["msaa"]),
+    ("png_bits true", {"quality": {"png_bits": True}}, ["quality", "png_bits"]),
     ("c1 = c2 = c3 = 0", {"lights": [{"type": "point", "attenuation": {"constant": 0, "linear": 0, "quadratic": 0}}]}, ["lights", 0, "attenuation"]),
     ("spot c1 = c2 = c3 = 0", {"lights": [{"type": "spot", "attenuation": {"constant": 0}}]}, ["lights", 0, "attenuation"]),
     ("cutoff 0", {"lights": [{"type": "spot", "cutoff_deg": 0}]}, ["lights", 0, "cutoff_deg"]),

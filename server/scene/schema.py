@@ -14,6 +14,7 @@ from typing import Annotated, Literal, Union
 from pydantic import (
     AfterValidator,
     AllowInfNan,
+    BeforeValidator,
     Discriminator,
     Tag,
     Strict as StrictMode,
@@ -43,6 +44,22 @@ def _within_magnitude(v: float) -> float:
 FiniteFloat = Annotated[float, AllowInfNan(False), StrictMode(), AfterValidator(_within_magnitude)]
 NonNegative = Annotated[FiniteFloat, Field(ge=0)]
 Int = Annotated[int, StrictMode()]
+
+
+def _numbers_of(*values: int):
+    """One of these numbers.  Python's False == 0 and True == 1: a bare Literal of numbers
+    would take JSON false as 0."""
+
+    def not_a_bool(v: object) -> object:
+        if isinstance(v, bool):
+            raise ValueError(f"{str(v).lower()} is not a number; one of {', '.join(map(str, values))}")
+        return v
+
+    return Annotated[Literal[values], BeforeValidator(not_a_bool)]
+
+
+Samples = _numbers_of(0, 2, 4, 8)
+Bits = _numbers_of(8, 16)
 Unit = Annotated[FiniteFloat, Field(ge=0, le=1)]
 Vec3 = tuple[FiniteFloat, FiniteFloat, FiniteFloat]
 # Linear RGB; components may exceed 1 (a bright light) but never go below 0.
@@ -504,7 +521,7 @@ class Quality(Strict):
 
     supersample: Int = Field(1, ge=1, le=4, description="render at s× width and height, then average s×s blocks")
     precision: Literal["rgba8", "rgba16f", "rgba32f"] = Field("rgba8", description="the render target's format")
-    png_bits: Literal[8, 16] = Field(8, description="bits per channel of the PNG; 16 needs a float target")
+    png_bits: Bits = Field(8, description="bits per channel of the PNG; 16 needs a float target")
     depth: Literal["unorm24", "reversed_float"] = Field(
         "unorm24", description="the depth buffer: 24-bit fixed point, or 32-bit float with reversed Z"
     )
@@ -584,7 +601,7 @@ class Scene(Strict):
     space: Literal["eye", "world"] = "eye"
     width: Int = Field(512, ge=1)
     height: Int = Field(512, ge=1)
-    msaa: Literal[0, 2, 4, 8] = 4
+    msaa: Samples = 4
     background: Color = (0.1, 0.1, 0.1)
     cel: Cel | None = Field(None, description='settings of lighting "cel" (defaults: the lecture\'s)')
     environment: Environment | None = None
