@@ -153,17 +153,24 @@ def test_playground_is_served(client):
 
 
 def test_web_process_never_creates_a_gl_context():
-    """Render through the app in a fresh interpreter: the GL stack is never imported there."""
+    """Everything the web process loads (the app, every route, both job backends' web
+    sides) and a render through it, in a fresh interpreter: the GL stack and the GPU side
+    are never imported there (issue 18)."""
     code = textwrap.dedent(
         """
-        import sys
+        import importlib, pkgutil, sys
         from fastapi.testclient import TestClient
+        import server.api
+        import server.jobs.rq  # the Redis backend's web side: enqueues, never renders
         from server.app import create_app
         from server.config import Settings
+        for m in pkgutil.iter_modules(server.api.__path__):
+            importlib.import_module(f"server.api.{m.name}")
         with TestClient(create_app(Settings(workers=1))) as c:
             r = c.post("/v1/render", json={"width": 8, "height": 8})
             assert r.status_code == 200, r.text
-        bad = [m for m in ("moderngl", "glcontext") if m in sys.modules]
+        bad = [m for m in sys.modules if m.split(".")[0] in ("moderngl", "glcontext")
+               or m.startswith(("server.gpu", "server.jobs.tasks"))]
         print("GL-MODULES", bad)
         """
     )

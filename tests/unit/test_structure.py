@@ -4,9 +4,6 @@ facades they are given, not what those objects hold; dependencies are typed."""
 from __future__ import annotations
 
 import ast
-import json
-import subprocess
-import sys
 import typing
 from pathlib import Path
 
@@ -123,28 +120,3 @@ def test_shading_is_text_only():
     """server/shading composes GLSL: it imports no GL and nothing of the GPU side."""
     deps = _package_imports()["server.shading"]
     assert "moderngl" not in deps and "server.gpu" not in deps, deps
-
-
-_WEB_PROBE = r"""
-import importlib, json, pkgutil, sys
-import server.api
-from server.app import create_app
-from server.config import Settings
-import server.jobs.rq  # the Redis backend's web side: enqueues, never renders
-for m in pkgutil.iter_modules(server.api.__path__):
-    importlib.import_module(f"server.api.{m.name}")
-create_app(Settings(workers=1))
-print(json.dumps(sorted(sys.modules)))
-"""
-
-
-def test_the_web_process_imports_no_gl_code():
-    """Everything the web process loads (the app, every route, both job backends' web
-    sides) leaves the GL stack and the GPU side unimported; tests/api/test_http.py renders
-    through such an app and checks the same after a request."""
-    out = subprocess.run([sys.executable, "-c", _WEB_PROBE], capture_output=True, text=True, timeout=120, cwd=ROOT)
-    assert out.returncode == 0, out.stderr
-    loaded = json.loads(out.stdout.strip().splitlines()[-1])
-    gl = [m for m in loaded if m.split(".")[0] in ("moderngl", "glcontext") or m.startswith(("server.gpu", "server.jobs.tasks"))]
-    assert gl == []
-    assert "server.jobs.rq" in loaded and "server.api.render" in loaded  # the probe did load them
