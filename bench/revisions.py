@@ -32,7 +32,8 @@ SCENES = {
                              "environment": {"cubemap": "builtin:sky", "skybox": True}},
 }
 
-# Run in each tree (its own server package first on the path): {scene: median ms}.
+# Run in each tree (its own server package first on the path): {scene: median ms}.  Its
+# timing loop is written out, not support.timing.median_ms: an older revision lacks support/.
 PROBE = r"""
 import json, statistics, sys, tempfile, time
 from server.assets.library import Assets
