@@ -59,6 +59,34 @@ class Settings(BaseSettings):
     redis_url: str | None = Field(None, pattern=r"^$|^(redis|rediss|unix)://")
     redis_password_file: str | None = None
 
+    # Memory of each render process, MiB, enforced by the kernel (RLIMIT_AS set in the
+    # spawned process) and by a watchdog on its RSS.  None: derived from the machine's
+    # memory (or its cgroup's) and the number of render processes: render_memory_default_mb().
+    render_memory_mb: int | None = Field(None, ge=256)
+    # Bytes the GPU caches of one render process may hold (textures, cubemaps, IBL levels,
+    # meshes, framebuffers), MiB.  None: a quarter of the render memory limit.
+    gpu_cache_mb: int | None = Field(None, ge=16)
+    # Uploads, bakes and new jobs are refused (507 insufficient_storage) while the data
+    # directory's file system has less free space than this, MiB.
+    min_free_mb: int = Field(512, ge=0)
+    # CPU work that is not rendering (upload parsing, image metrics, ZIP building) runs in
+    # a bounded pool of processes of its own; past cpu_workers running plus cpu_queue
+    # waiting, 503 busy with Retry-After.
+    cpu_workers: int = Field(default_factory=lambda: max(1, min(4, os.cpu_count() or 1)), ge=1, le=64)
+    cpu_queue: int = Field(8, ge=0)
+    # Bytes one batch answer may hold (its PNGs together); past it the batch is refused.
+    max_output_bytes: int = Field(256 * MiB, ge=MiB)
+    # A job whose render process dies is retried on a fresh process up to this many more
+    # times; past that it ends as infrastructure_error (never a student's failed scene).
+    crash_retries: int = Field(2, ge=0, le=5)
+    # An idle render process that does not answer a ping within this is replaced before
+    # a job reaches it.
+    ping_timeout_s: float = Field(2.0, gt=0)
+    # HTTP: seconds an idle keep-alive connection is kept, and the time a client has to
+    # send its request's headers (slow-client protection without a proxy).
+    keep_alive_s: float = Field(5.0, gt=0)
+    header_timeout_s: float = Field(10.0, gt=0)
+
     # Recent PNGs kept in memory, keyed by ETag; 0 turns the cache off.
     png_cache_bytes: int = Field(64 * MiB, ge=0)
 
@@ -85,9 +113,36 @@ class Settings(BaseSettings):
             )
         return self
 
+    def render_memory_limit_mb(self) -> int:
+        """SHADEPLAY_RENDER_MEMORY_MB, or its default for this machine."""
+        return self.render_memory_mb or render_memory_default_mb(self.workers)
+
+    def gpu_cache_limit_mb(self) -> int:
+        """SHADEPLAY_GPU_CACHE_MB, or a quarter of the render memory limit."""
+        return self.gpu_cache_mb or max(64, self.render_memory_limit_mb() // 4)
+
     def budget_s(self, path: str) -> float:
         """The time within which the service answers a request for ``path``."""
         return self.long_request_timeout_s if path in LONG_ROUTES else self.request_timeout_s
+
+
+def machine_memory_mb() -> int:
+    """The memory this service may use: the cgroup's limit where there is one, else the machine's."""
+    total = os.sysconf("SC_PAGE_SIZE") * os.sysconf("SC_PHYS_PAGES") // MiB
+    for path in ("/sys/fs/cgroup/memory.max", "/sys/fs/cgroup/memory/memory.limit_in_bytes"):
+        try:
+            raw = open(path).read().strip()
+        except OSError:
+            continue
+        if raw.isdigit():
+            total = min(total, int(raw) // MiB)
+    return total
+
+
+def render_memory_default_mb(workers: int) -> int:
+    """Three quarters of the memory, shared by the render processes and one share for the
+    web process (and the CPU pool), so that all of them at their limits still fit."""
+    return max(1024, machine_memory_mb() * 3 // 4 // (workers + 1))
 
 
 # Routes whose work is many renders or a sweep: they get SHADEPLAY_LONG_REQUEST_TIMEOUT_S.
