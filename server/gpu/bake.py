@@ -78,7 +78,7 @@ def bake(renderer, scene: Scene, size: int) -> BakeResult:
     if scene.lighting == "unlit":
         raise invalid(["scene", "lighting"], 'an "unlit" scene has no light to bake')
     gpu = renderer.gpu
-    with gpu.ctx:
+    with gpu.job():  # from the known GL state; the bake's own framebuffer is released after
         return _bake(gpu, scene, size)
 
 

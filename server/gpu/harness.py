@@ -59,7 +59,7 @@ class Harness:
             tex.filter = (moderngl.NEAREST, moderngl.NEAREST)
             return tex
 
-        with self.ctx:
+        with self.renderer.gpu.job():
             program, _ = self.renderer.programs.get(harness_key(lighting, function))
             write_uniforms(program, uniforms or {})
             textures = [texture(v) for v in (a, b, c)]

@@ -27,8 +27,7 @@ from functools import lru_cache
 import moderngl
 import numpy as np
 
-from server.assets.builtin import face_directions
-from server.lru import LRU
+from server.gpu.memory import GpuCache, texture_bytes
 from server.shading.features import _FixedProgram
 
 DFG_SIZE = 64
@@ -95,16 +94,57 @@ def dfg_table(size: int = DFG_SIZE, nodes: int = DFG_NODES, turns: int = DFG_TUR
     return np.stack([np.sum((1.0 - fc) * w, axis=-1), np.sum(fc * w, axis=-1)], axis=-1)
 
 
-def _texel_solid_angles(size: int) -> np.ndarray:
-    """(size, size) exact solid angle of each texel of a cube face."""
+def _texel_solid_angles(size: int, rows: slice = slice(None)) -> np.ndarray:
+    """(rows, size) exact solid angle of each texel of a cube face (all rows by default)."""
     edges = np.linspace(-1.0, 1.0, size + 1)
 
     def area(x, y):
         return np.arctan2(x * y, np.sqrt(x * x + y * y + 1.0))
 
+    r = range(size)[rows]
     x0, x1 = edges[None, :-1], edges[None, 1:]
-    y0, y1 = edges[:-1, None], edges[1:, None]
+    y0, y1 = edges[r.start:r.stop][:, None], edges[r.start + 1:r.stop + 1][:, None]
     return area(x1, y1) - area(x0, y1) - area(x1, y0) + area(x0, y0)
+
+
+def _face_rows(face: int, rows: slice, size: int) -> np.ndarray:
+    """(rows, size, 3) unit directions through those texel centres of one face: the rows
+    of server/assets/builtin.py's ``face_directions``, without making all six faces."""
+    c = (np.arange(size) + 0.5) / size * 2 - 1
+    t, s = np.meshgrid(c[rows], c, indexing="ij")
+    one = np.ones_like(s)
+    d = [
+        (one, -t, -s), (-one, -t, s), (s, one, t), (s, -one, -t), (s, -t, one), (-s, -t, -one),
+    ][face]
+    d = np.stack(d, -1)
+    return d / np.linalg.norm(d, axis=-1, keepdims=True)
+
+
+# Texels per block of the irradiance's sum: its float64 temporaries stay near 40 MB for a
+# 4096² cubemap (all at once they were about 12 GB).
+SH_BLOCK_TEXELS = 1 << 18
+# Larger faces are box-filtered to about this size first: order-2 harmonics are far
+# smoother than its texels (measured against the full sum over the 1024² sky and 512² and
+# 1024² noise cubes: E/π within 0.0011/255), and a 4096² cubemap's sum took 33 s unfiltered.
+SH_MAX_SIZE = 256
+
+
+def _sh_box(size: int) -> int:
+    """The box width that brings a face to about SH_MAX_SIZE (1: the face as it is)."""
+    want = -(-size // SH_MAX_SIZE)
+    for k in range(want, 2 * want + 1):
+        if size % k == 0:
+            return k
+    return 1  # a size with no divisor near: summed at full resolution, in blocks
+
+
+def _box_filtered(faces: np.ndarray, k: int) -> np.ndarray:
+    """(6, n, n, 3) float64 means of k × k texels, in 0–255, one face at a time."""
+    n = faces.shape[1] // k
+    out = np.empty((6, n, n, 3))
+    for face in range(6):
+        out[face] = faces[face].reshape(n, k, n, k, 3).sum(axis=(1, 3), dtype=np.uint32) / (k * k)
+    return out
 
 
 # Y_lm's constants for 1, y, z, x, xy, yz, 3z² − 1, xz, x² − y², and each band's Â_l.
@@ -123,13 +163,21 @@ def _sh_basis(d: np.ndarray) -> np.ndarray:
 
 def irradiance_sh(faces: np.ndarray) -> np.ndarray:
     """(9, 3) coefficients c_i with E(n)/π = Σ c_i·basis_i(n) for the cubemap's texels
-    (uint8 /255), the basis 1, y, z, x, xy, yz, 3z² − 1, xz, x² − y²."""
+    (uint8 /255), the basis 1, y, z, x, xy, yz, 3z² − 1, xz, x² − y²; summed in blocks of
+    rows, so that memory does not grow with the cubemap's size; a face over SH_MAX_SIZE is
+    box-filtered to about that first."""
+    k = _sh_box(faces.shape[1])
+    if k > 1:
+        faces = _box_filtered(faces, k)
     size = faces.shape[1]
-    radiance = faces.reshape(-1, 3).astype(np.float64) / 255.0
-    d = face_directions(size).reshape(-1, 3)
-    weight = np.tile(_texel_solid_angles(size).ravel(), 6)
-    y = _sh_basis(d) * _SH_CONSTANTS  # Y_lm(ω)
-    l_lm = (y * weight[:, None]).T @ radiance  # (9, 3): ∫ L Y_lm dω
+    step = max(1, SH_BLOCK_TEXELS // size)
+    l_lm = np.zeros((9, 3))  # ∫ L Y_lm dω
+    for face in range(6):
+        for r0 in range(0, size, step):
+            rows = slice(r0, min(r0 + step, size))
+            radiance = faces[face, rows].reshape(-1, 3).astype(np.float64) / 255.0
+            y = _sh_basis(_face_rows(face, rows, size).reshape(-1, 3)) * _SH_CONSTANTS  # Y_lm(ω)
+            l_lm += (y * _texel_solid_angles(size, rows).reshape(-1, 1)).T @ radiance
     return l_lm * (_A_HAT[_SH_BAND] * _SH_CONSTANTS / math.pi)[:, None]
 
 
@@ -153,23 +201,33 @@ class Environment:
     sh: np.ndarray
     size: int
 
+    @property
+    def nbytes(self) -> int:
+        return sum(texture_bytes(t, faces=6) for t in self.levels)
+
     def release(self) -> None:
         for t in self.levels:
             t.release()
 
 
-class IBLCache:
-    """Per render process: the DFG table's texture, and each cubemap's Environment."""
+KIND = "environment"
 
-    def __init__(self, ctx: moderngl.Context, programs, capacity: int = 4) -> None:
+
+class IBLCache:
+    """Per render process: the DFG table's texture, and each cubemap's Environment (entries
+    of the byte-bounded GPU cache, server/gpu/memory.py).  Prefiltering draws, so it starts
+    and ends in the known GL state (server/gpu/state.py) and restores nothing."""
+
+    def __init__(self, ctx: moderngl.Context, programs, cache: GpuCache, state) -> None:
         self.ctx = ctx
         self.programs = programs
+        self.cache = cache
+        self.state = state
         self._dfg: moderngl.Texture | None = None
-        self._environments: LRU[Environment] = LRU(capacity, lambda e: e.release())
         self.prefilter_ms: dict[tuple, float] = {}
 
     def __len__(self) -> int:
-        return len(self._environments) + (self._dfg is not None)
+        return self.cache.count(KIND) + (self._dfg is not None)
 
     def dfg(self) -> moderngl.Texture:
         if self._dfg is None:
@@ -180,15 +238,19 @@ class IBLCache:
             self._dfg = tex
         return self._dfg
 
-    def environment(self, asset_id: str, source: moderngl.TextureCube, faces: np.ndarray) -> Environment:
+    def environment(self, asset_id: str, source: moderngl.TextureCube, faces) -> Environment:
+        """``faces()``: the cubemap's (6, n, n, 3) uint8 texels, read only to make one."""
         size = min(source.size[0], PREFILTER_MAX_SIZE)
-        return self._environments.get_or_make((asset_id, size), lambda: self._make(source, faces, size))
+        return self.cache.get_or_make(
+            KIND, (asset_id, size), lambda: self._make(source, faces(), size), lambda e: e.nbytes, Environment.release
+        )
 
     def _make(self, source: moderngl.TextureCube, faces: np.ndarray, base: int) -> Environment:
         import time
 
         t0 = time.perf_counter()
         program, _ = self.programs.get(PrefilterKey())
+        self.state.reset()  # no depth test, culling or blending; our framebuffer bound
         source.use(location=0)
         program["u_source"].value = 0
         program["u_source_texel_solid_angle"].value = 4.0 * math.pi / (6.0 * source.size[0] ** 2)
@@ -196,7 +258,6 @@ class IBLCache:
         program["u_samples"].value = PREFILTER_SAMPLES
         vao = self.ctx.vertex_array(program, [])
         levels = []
-        previous = self.ctx.fbo
         for level in range(1, PREFILTER_LEVELS):
             size = level_size(level, base)
             program["u_size"].value = float(size)
@@ -219,7 +280,6 @@ class IBLCache:
             cube.filter = (moderngl.LINEAR, moderngl.LINEAR)
             levels.append(cube)
         vao.release()
-        if previous is not None:
-            previous.use()  # a headless context has no default framebuffer: None
+        self.state.reset()  # its framebuffers are gone: bind ours, never a previous one
         self.prefilter_ms[base] = (time.perf_counter() - t0) * 1e3
         return Environment(levels, irradiance_sh(faces), base)

@@ -1,7 +1,9 @@
 """Vertex buffers of the meshes a scene uses, uploaded once per render process.
 
 Only the attributes the program reads are uploaded: UVs when a texture is sampled,
-tangents when a tangent-space normal map is, face centres for flat shading.
+tangents when a tangent-space normal map is, face centres for flat shading.  Meshes are
+entries of the render process's byte-bounded GPU cache (server/gpu/memory.py), weighed
+by their vertex and index buffers.
 """
 
 from __future__ import annotations
@@ -13,7 +15,9 @@ import numpy as np
 
 from server.geometry.primitives import TriangleMesh, build
 from server.geometry.tangents import vertex_tangents
-from server.lru import LRU
+from server.gpu.memory import GpuCache
+
+KIND = "mesh"
 
 
 @dataclass
@@ -26,6 +30,11 @@ class GpuMesh:
     # space, for baking (server/gpu/bake.py: which UV tiles to draw, whether UVs overlap).
     uv_bounds: tuple[tuple[float, float], tuple[float, float]] | None = None
     uv_area: float = 0.0
+
+    @property
+    def nbytes(self) -> int:
+        index = self.index_buffer.size if self.index_buffer is not None else 0
+        return sum(b.size for b, _ in self.buffers.values()) + index
 
     def release(self) -> None:
         for b, _ in self.buffers.values():
@@ -68,25 +77,31 @@ def upload(ctx: moderngl.Context, mesh: TriangleMesh, flat: bool, uv: bool = Fal
 
 
 class MeshCache:
-    """An LRU of uploaded meshes, bounded in entries, keyed by the mesh's scene JSON."""
+    """Uploaded meshes in the GPU cache, keyed by the mesh's scene JSON and the buffers."""
 
-    def __init__(self, ctx: moderngl.Context, assets=None, capacity: int = 16) -> None:
-        self.ctx, self.assets = ctx, assets
+    def __init__(self, ctx: moderngl.Context, cache: GpuCache, assets=None) -> None:
+        self.ctx, self.cache, self.assets = ctx, cache, assets
         self.on_evict = None  # called with a mesh's key before its buffers are released
-        self._meshes: LRU[GpuMesh] = LRU(capacity, self._evict)
 
-    def _evict(self, key, mesh: GpuMesh) -> None:
-        if self.on_evict is not None:
-            self.on_evict(key)
-        mesh.release()
+    def _releaser(self, key):
+        def release(mesh: GpuMesh) -> None:
+            if self.on_evict is not None:
+                self.on_evict(key)
+            mesh.release()
+
+        return release
 
     def get(self, mesh_spec, flat: bool, uv: bool = False, tangents: bool = False) -> tuple[tuple, GpuMesh]:
         key = (mesh_spec.model_dump_json(), flat, uv, tangents)
         make = lambda: upload(self.ctx, build(mesh_spec, self.assets), flat, uv, tangents)  # noqa: E731
-        return key, self._meshes.get_or_make(key, make)
+        return key, self.cache.get_or_make(KIND, key, make, lambda m: m.nbytes, self._releaser(key))
+
+    def uploaded(self) -> dict[tuple, GpuMesh]:
+        """The meshes held, by key (for the tests: which buffers an upload made)."""
+        return self.cache.values(KIND)
 
     def __len__(self) -> int:
-        return len(self._meshes)
+        return self.cache.count(KIND)
 
     def __contains__(self, key: tuple) -> bool:
-        return key in self._meshes
+        return (KIND, key) in self.cache

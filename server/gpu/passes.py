@@ -8,8 +8,9 @@ step a function of its own:
 2. :func:`mesh_setup`: a student program checked against the interface, the mesh uploaded
    with the buffers the program reads, its vertex array, the uniforms and textures written
    (before the frame: prefiltering a cubemap the first time draws into targets of its own);
-3. :func:`begin_frame`: the target of the size, samples and formats the scene asks for,
-   cleared to the background and the far plane, the depth test (reversed Z or not);
+3. :func:`begin_frame`: the target of the size, samples and formats the scene asks for
+   (a 422 naming the field where the GL or the render memory cannot hold it), cleared to
+   the background and the far plane, the depth test (reversed Z or not);
 4. :func:`outline_pass` (cel's inverted hull), :func:`mesh_pass`, :func:`skybox_pass`,
    inside the frame's clip convention (:meth:`Frame.clip`);
 5. :func:`end_frame`: the multisampled target resolved; :func:`read_back`: its pixels, the
@@ -30,6 +31,7 @@ import numpy as np
 from server.gpu import interface
 from server.gpu.binding import ENVIRONMENT_UNIT, write_scene, write_student
 from server.gpu.depth import reversed_z_clip
+from server.gpu.limits import TargetSpec
 from server.gpu.meshes import GpuMesh
 from server.gpu.resources import GPUResources, Targets
 from server.gpu.uniforms import scene_uniforms, write_uniforms
@@ -117,10 +119,10 @@ def begin_frame(gpu: GPUResources, scene: Scene, samples: int, mirrored: bool = 
     """``mirrored``: the model mirrors, so its outside winds clockwise on screen; the frame's
     front face follows (the outline culls by it, a student's gl_FrontFacing reads it)."""
     ctx, q = gpu.ctx, scene.quality
-    ss = q.supersample
-    width, height = scene.width * ss, scene.height * ss
+    spec = TargetSpec.of(scene, samples)
+    width, height, ss = spec.width, spec.height, spec.supersample
     reversed_z = q.depth == "reversed_float"
-    targets = gpu.targets(width, height, samples, q.precision, reversed_z)
+    targets = gpu.targets(spec)  # checked against the GL's limits and the render memory first
     targets.fbo.use()
     ctx.viewport = (0, 0, width, height)
     ctx.enable_only(moderngl.DEPTH_TEST)

@@ -76,11 +76,14 @@ def _of_gpu(name: str) -> property:
 
 
 class Renderer:
-    def __init__(self, ctx: moderngl.Context | None = None, assets=None, uber: bool = False) -> None:
+    def __init__(self, ctx: moderngl.Context | None = None, assets=None, uber: bool = False,
+                 cache_bytes: int | None = None, memory_bytes: int | None = None) -> None:
         # uber: draw with the one all-features program instead of the scene's composed one,
         # for the comparison in bench/uber.py (server/shading/uber.py); never in the service.
+        # cache_bytes, memory_bytes: the GPU cache's bound and the render process's memory
+        # limit (default: the settings', SHADEPLAY_GPU_CACHE_MB and SHADEPLAY_RENDER_MEMORY_MB).
         self.uber = uber
-        self.gpu = GPUResources(ctx or create_context(), assets)
+        self.gpu = GPUResources(ctx or create_context(), assets, cache_bytes, memory_bytes)
 
     # The resources' own, for the GLSL harness, the benches and the tests.
     ctx = _of_gpu("ctx")
@@ -90,15 +93,16 @@ class Renderer:
     meshes = _of_gpu("meshes")
     textures = _of_gpu("textures")
     ibl = _of_gpu("ibl")
+    cache = _of_gpu("cache")
 
     def resources(self) -> dict[str, int]:
         """The GL objects this renderer holds, by kind (each cache is bounded)."""
         return self.gpu.counts()
 
     def render(self, scene: Scene) -> RenderResult:
-        # Make this context current: a process may hold several (the tests do), and GL
-        # calls go to whichever was made current last.
-        with self.ctx:
+        # A job: this context made current (a process may hold several, the tests do, and GL
+        # calls go to whichever was made current last), from the known GL state.
+        with self.gpu.job():
             return self._render(scene)
 
     def _render(self, scene: Scene) -> RenderResult:

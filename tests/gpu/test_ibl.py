@@ -283,6 +283,29 @@ def test_irradiance_harmonics_closed_forms():
     np.testing.assert_allclose(ibl.irradiance_from_sh(c, n)[:, 0], expected, atol=3e-3)
 
 
+def test_irradiance_of_a_large_cubemap_is_the_full_sum_in_bounded_memory(monkeypatch):
+    """The sum runs in blocks of rows (its float64 temporaries once took 1.25 GB at 1024²)
+    and over faces box-filtered to about SH_MAX_SIZE: against the one-shot float64 sum over
+    every texel (server/assets/builtin.py's directions), E/π agrees within 0.002/255 (measured:
+    0.0011/255 here, 512² noise and a sun; 0.0006/255 on a 1024² noise cube), and exactly
+    without the box."""
+    rng = np.random.default_rng(3)
+    faces = rng.integers(0, 256, (6, 512, 512, 3), dtype=np.uint8)
+    faces[4, 250:262, 250:262] = 255
+    size = faces.shape[1]
+    d = builtin.face_directions(size).reshape(-1, 3)
+    weight = np.tile(ibl._texel_solid_angles(size).ravel(), 6)
+    y = ibl._sh_basis(d) * ibl._SH_CONSTANTS
+    full = ((y * weight[:, None]).T @ (faces.reshape(-1, 3) / 255.0)) * (ibl._A_HAT[ibl._SH_BAND] * ibl._SH_CONSTANTS / math.pi)[:, None]
+    n = rng.normal(size=(500, 3))
+    n /= np.linalg.norm(n, axis=1, keepdims=True)
+    assert ibl._sh_box(size) == 2
+    boxed = ibl.irradiance_from_sh(ibl.irradiance_sh(faces), n)
+    assert np.abs(boxed - ibl.irradiance_from_sh(full, n)).max() * 255 < 2e-3
+    monkeypatch.setattr(ibl, "SH_MAX_SIZE", size)  # no box: the blocks alone
+    np.testing.assert_allclose(ibl.irradiance_sh(faces), full, rtol=0, atol=1e-12)
+
+
 def test_prefilter_levels_bracket_the_roughness():
     assert ibl.prefilter_levels(0.0) == (0, 1, 0.0)
     assert ibl.prefilter_levels(1.0) == (ibl.PREFILTER_LEVELS - 2, ibl.PREFILTER_LEVELS - 1, 1.0)

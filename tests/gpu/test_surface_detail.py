@@ -312,8 +312,8 @@ def test_only_what_the_scene_uses_is_bound(assets):
     assert len(r.textures) == 0
     r.render(_scene(assets, material={"diffuse_map": "builtin:checker"}, width=32, height=32))
     assert len(r.textures) == 1
-    key = next(k for k in r.meshes._meshes if k[2])  # the textured sphere: UVs, no tangents
-    assert set(r.meshes._meshes.get(key).buffers) == {"a_position", "a_normal", "a_uv"}
+    key = next(k for k in r.meshes.uploaded() if k[2])  # the textured sphere: UVs, no tangents
+    assert set(r.meshes.uploaded().get(key).buffers) == {"a_position", "a_normal", "a_uv"}
     r.render(_scene(assets, material={"normal_map": {"texture": "builtin:bricks-normal"}}, width=32, height=32))
-    key = next(k for k in r.meshes._meshes if k[3])
-    assert set(r.meshes._meshes.get(key).buffers) == {"a_position", "a_normal", "a_uv", "a_tangent"}
+    key = next(k for k in r.meshes.uploaded() if k[3])
+    assert set(r.meshes.uploaded().get(key).buffers) == {"a_position", "a_normal", "a_uv", "a_tangent"}
