@@ -64,4 +64,15 @@ def public_message(message: str, fallback: str) -> str:
 
 
 class RenderFailed(Exception):
-    """A render process died or answered with an internal error (a bug, not input)."""
+    """A render process died or answered with an internal error (a bug, not input): the
+    service's failure, never a verdict on a scene.
+
+    ``attempts`` (int): the render processes the job was tried on before this was raised,
+    1 plus the crash retries spent (``SHADEPLAY_CRASH_RETRIES``, server/worker/pool.py).
+    Helpers that report one outcome per scene (grading, batch) turn a RenderFailed into an
+    ``infrastructure_error`` entry with no score, carrying this count.
+    """
+
+    def __init__(self, message: str, attempts: int = 1) -> None:
+        super().__init__(message)
+        self.attempts = attempts

@@ -4,6 +4,19 @@ A job that runs past the timeout is killed with its process, and a fresh process
 its place; so does a process that dies.  Either way the other workers keep serving.
 Jobs wait for a free process in a bounded queue: past ``max_queue`` waiting jobs the
 next is refused at once (503 with Retry-After) instead of piling up in memory.
+
+The limits of a render process (docs/reliability.md, "Render processes: memory, crashes
+and hangs"):
+
+* memory: each process runs under ``config["memory_limit_mb"]`` (its RLIMIT_DATA,
+  server/worker/process.py), and a watchdog thread here samples the RSS of busy processes
+  and kills one past the limit.  A job that runs out is a 422 render_memory_exceeded and
+  its process is replaced;
+* crashes: a job whose process dies is retried on another process up to ``crash_retries``
+  more times, then a RenderFailed carrying ``attempts``; a job with a student shader is
+  retried once, and dying twice is the shader's (422 shader_compiler_crashed);
+* hangs: each process is pinged as a job takes it; one that does not answer within
+  ``ping_timeout_s`` is replaced before the job is sent.
 """
 
 from __future__ import annotations
@@ -12,6 +25,9 @@ import asyncio
 import logging
 import math
 import multiprocessing as mp
+import os
+import signal
+import threading
 import time
 from concurrent.futures import ThreadPoolExecutor
 from dataclasses import dataclass
@@ -19,7 +35,8 @@ from typing import Any, NoReturn
 
 from server.errors import RenderFailed, ShadeplayError
 from server.metrics import Metrics
-from server.worker.process import worker_main
+from server.worker.compiler_crash import compiler_crashed, job_sources
+from server.worker.process import MiB, memory_exceeded, worker_main
 
 log = logging.getLogger("shadeplay.pool")
 
@@ -30,10 +47,31 @@ STARTUP_TIMEOUT_S = 120.0
 # Rendered by each new process before it serves: compiles and JIT-links the default
 # program, and proves the context draws (what /readyz waits for).
 WARMUP_SCENE = {"width": 16, "height": 16, "msaa": 0}
+# Then each new process renders this once, and the pool keeps its time: what one pixel
+# costs on this machine (WorkerPool.calibration, read by admission by cost).
+CALIBRATION_SCENE = {"width": 256, "height": 256, "msaa": 0}
+# The watchdog's sampling period for busy processes' memory (a read of /proc/PID/statm
+# is ~15 µs): llvmpipe and Mesa's compiler were measured growing at up to ~250 MB/s, so a
+# process gets at most ~5 MB past its limit before it is killed.
+WATCHDOG_PERIOD_S = 0.02
+# A process that dies during a job after its data size reached this share of the limit
+# died of memory: with RLIMIT_DATA an allocation refused inside C code (Mesa's compiler)
+# ends in SIGSEGV, not in an error; measured (nested #defines under 1500 MiB), the last
+# sample before the death was at the limit itself.  A doubling buffer refused at half the
+# limit would pass 0.5; 0.75 keeps the deaths of smaller processes what they are, crashes.
+NEAR_LIMIT = 0.75
 
 
 class _Gone(Exception):
     """A render process that had died before it was handed a job."""
+
+
+class _Hung(Exception):
+    """A render process that did not answer a ping: the job was not sent to it."""
+
+
+class _Died(Exception):
+    """A render process that died during a job (EOF on its pipe)."""
 
 
 class _Worker:
@@ -47,33 +85,116 @@ class _Worker:
         self.process.start()
         child.close()
         self.info: dict | None = None
+        self.warmup: dict | None = None  # the warm-up render's meta (job_ms, timings_ms)
+        self.calibration: dict | None = None  # CALIBRATION_SCENE's
+        # Set by the watchdog (another thread): the job's largest data size seen, and
+        # "memory" once it killed the process for its RSS.
+        self.busy = False
+        self.peak_data = 0
+        self.killed_for: str | None = None
 
     def wait_ready(self) -> dict:
         if not self.conn.poll(STARTUP_TIMEOUT_S):
             raise RenderFailed("a render process did not start in time")
-        message = self.conn.recv()
+        try:
+            message = self.conn.recv()
+        except (EOFError, OSError):
+            self.process.join(5)
+            raise RenderFailed(f"a render process ended while starting (exit code {self.process.exitcode})") from None
         if message[0] != "ready":
             raise RenderFailed(f"a render process could not create its GL context: {message[1]}")
         self.info = message[1]
-        reply = self.call(("render", WARMUP_SCENE, None), STARTUP_TIMEOUT_S)
-        if reply[0] != "ok":
-            raise RenderFailed(f"a new render process failed its first render: {reply}")
+        self.warmup = self._first("warm-up", WARMUP_SCENE)
+        self.calibration = self._first("calibration", CALIBRATION_SCENE)
         return self.info
 
-    def call(self, message: tuple, timeout: float) -> tuple:
+    def _first(self, what: str, scene: dict) -> dict:
+        try:
+            reply = self.call(("render", scene, None), STARTUP_TIMEOUT_S)
+        except (_Gone, _Died, TimeoutError):
+            reply = ("died",)
+        if reply[0] != "ok":
+            raise RenderFailed(f"a new render process failed its {what} render: {reply[:3]}")
+        return {"job_ms": reply[2]["job_ms"], "timings_ms": dict(reply[2]["timings_ms"])}
+
+    def _send(self, message: tuple) -> None:
         try:
             self.conn.send(message)
         except (BrokenPipeError, ConnectionResetError):
             raise _Gone from None  # it died before the job: the job never started
-        if not self.conn.poll(timeout):
-            raise TimeoutError
-        return self.conn.recv()
+
+    def ping(self, timeout: float) -> None:
+        """A ("pong",) within ``timeout``, else _Hung (or _Gone: it had died)."""
+        self._send(("ping",))
+        try:
+            if not self.conn.poll(timeout):
+                raise _Hung
+            self.conn.recv()
+        except (EOFError, OSError):
+            raise _Gone from None
+
+    def call(self, message: tuple, timeout: float, ping_s: float | None = None) -> tuple:
+        """The job's reply; ``ping_s``: first a ping, so that a hung process never gets it."""
+        if ping_s is not None:
+            self.ping(ping_s)
+        self._send(message)
+        self.peak_data, self.busy = 0, True
+        try:
+            if not self.conn.poll(timeout):
+                raise TimeoutError
+            return self.conn.recv()
+        except TimeoutError:
+            raise  # an OSError too: not a death, the caller's render_timeout
+        except (EOFError, OSError):
+            raise _Died from None
+        finally:
+            self.busy = False
 
     def kill(self) -> None:
         if self.process.is_alive():
             self.process.kill()
         self.process.join(timeout=5)
         self.conn.close()
+
+
+class _Watchdog(threading.Thread):
+    """Samples the memory of busy render processes; kills one whose RSS passes the limit
+    (the RLIMIT_DATA in the process does not count shared mappings)."""
+
+    def __init__(self, workers: set[_Worker], limit_bytes: int) -> None:
+        super().__init__(name="shadeplay-memory-watchdog", daemon=True)
+        self.workers, self.limit = workers, limit_bytes
+        self.page = os.sysconf("SC_PAGE_SIZE")
+        self.wake = threading.Event()  # set when a job starts
+        self.stopping = False
+
+    def run(self) -> None:
+        while not self.stopping:
+            busy = [w for w in list(self.workers) if w.busy]
+            if not busy:
+                self.wake.wait(1.0)
+                self.wake.clear()
+                continue
+            for worker in busy:
+                self._sample(worker)
+            time.sleep(WATCHDOG_PERIOD_S)
+
+    def _sample(self, worker: _Worker) -> None:
+        try:
+            with open(f"/proc/{worker.process.pid}/statm") as f:
+                fields = f.read().split()
+        except OSError:
+            return  # gone: the pool sees it
+        rss, data = int(fields[1]) * self.page, int(fields[5]) * self.page
+        worker.peak_data = max(worker.peak_data, data)
+        if rss > self.limit and worker.busy:
+            log.warning("render process %d: RSS %d MiB past the limit of %d MiB: killing it",
+                        worker.index, rss // MiB, self.limit // MiB)
+            worker.killed_for = "memory"
+            try:
+                os.kill(worker.process.pid, signal.SIGKILL)
+            except ProcessLookupError:
+                pass
 
 
 @dataclass
@@ -84,40 +205,57 @@ class RenderOutput:
     ipc_ms: float = 0.0  # the round trip to the render process less the job's own time
 
 
-def _raise(reply: tuple) -> NoReturn:
-    """A render process's ("error", type, message, errors?, loc?) as the project error."""
+def _numbered(message: tuple, attempt: int) -> tuple:
+    """A render's test hooks (debug) told which attempt this is, for the "crash": N hook."""
+    if message[0] == "render" and len(message) > 2 and message[2]:
+        return (*message[:2], dict(message[2], attempt=attempt), *message[3:])
+    return message
+
+
+def _raise(reply: tuple, attempts: int) -> NoReturn:
+    """A render process's ("error", type, message, errors?, loc?, status?) as the project error."""
     _, etype, message, *extra = reply
     if etype == "internal_error":
-        raise RenderFailed(message)
+        raise RenderFailed(message, attempts=attempts)
     errors = extra[0] if extra else None
     loc = extra[1] if len(extra) > 1 else None
-    raise ShadeplayError(etype, message, errors=errors, loc=loc)
+    exc = ShadeplayError(etype, message, errors=errors, loc=loc)
+    exc.attempts = attempts  # read by grading, as a RenderFailed's
+    raise exc
 
 
 class WorkerPool:
     def __init__(
         self, size: int, render_timeout_s: float, max_queue: int = 64, metrics: Metrics | None = None,
-        config: dict | None = None,
+        config: dict | None = None, crash_retries: int = 2, ping_timeout_s: float = 2.0,
     ) -> None:
+        """``config``: handed to each render process: ``asset_dir``, ``memory_limit_mb``."""
         self.size = size
-        self.config = config or {}  # handed to each render process (e.g. the asset directory)
+        self.config = config or {}
         self.render_timeout_s = render_timeout_s
         self.max_queue = max_queue
+        self.crash_retries = crash_retries
+        self.ping_timeout_s = ping_timeout_s
+        self.memory_limit_mb: int | None = self.config.get("memory_limit_mb")
         self.metrics = metrics or Metrics()
         self._executor = ThreadPoolExecutor(max_workers=size + 2, thread_name_prefix="shadeplay-pool")
         self._idle: asyncio.Queue[_Worker] | None = None
         self._workers: set[_Worker] = set()
+        self._respawns: set[asyncio.Task] = set()
+        self._watchdog = _Watchdog(self._workers, self.memory_limit_mb * MiB) if self.memory_limit_mb else None
         self._next_index = 0
         self._closing = False
         self.waiting = 0
         self.gl_info: dict | None = None
         self.restarts = 0
-        self.rendered = 0  # renders completed, warm-ups included
+        self.rendered = 0  # renders completed, warm-ups included (calibrations not)
         self.last_start_s: float | None = None
         self._job_s = 0.05  # moving average of one job, for Retry-After
 
     async def start(self) -> None:
         self._idle = asyncio.Queue()
+        if self._watchdog is not None:
+            self._watchdog.start()
         await asyncio.gather(*(self._add_worker() for _ in range(self.size)))
 
     @property
@@ -129,7 +267,25 @@ class WorkerPool:
         """Render processes alive now, from the process table (no job sent to them)."""
         return sum(w.process.is_alive() for w in list(self._workers))
 
+    @property
+    def calibration(self) -> dict | None:
+        """What CALIBRATION_SCENE cost on the slowest live render process: ``{"pixels",
+        "job_ms", "timings_ms", "warmup_job_ms"}`` (the last the 16² warm-up's), None
+        before a process has started."""
+        live = [w for w in list(self._workers) if w.calibration is not None and w.process.is_alive()]
+        if not live:
+            return None
+        slowest = max(live, key=lambda w: w.calibration["job_ms"])
+        return {
+            "pixels": CALIBRATION_SCENE["width"] * CALIBRATION_SCENE["height"],
+            "job_ms": slowest.calibration["job_ms"],
+            "timings_ms": dict(slowest.calibration["timings_ms"]),
+            "warmup_job_ms": slowest.warmup["job_ms"],
+        }
+
     async def _add_worker(self) -> None:
+        if self._closing:  # a respawn scheduled just before close()
+            return
         loop = asyncio.get_running_loop()
         worker = _Worker(self._next_index, self.config)
         self._next_index += 1
@@ -145,18 +301,35 @@ class WorkerPool:
         self.gl_info = info
         self.rendered += 1
         self._idle.put_nowait(worker)
-        self.metrics.workers_ready.set(len(self._workers))
+        self._set_ready()
+
+    def _set_ready(self) -> None:
+        """The gauge counts processes that have started, not those still starting."""
+        self.metrics.workers_ready.set(sum(w.calibration is not None for w in self._workers))
+
+    async def _respawn(self) -> None:
+        """A replacement, tried until one starts (a start can fail: a process killed while
+        starting, a machine short of memory), so that the pool never stays short."""
+        delay = 0.5
+        while not self._closing:
+            try:
+                return await self._add_worker()
+            except Exception as exc:
+                log.error("respawn failed (%s: %s); trying again in %.1f s", type(exc).__name__, exc, delay)
+                await asyncio.sleep(delay)
+                delay = min(2 * delay, 30.0)
 
     def _replace(self, worker: _Worker, reason: str) -> None:
         self._workers.discard(worker)
         worker.kill()
         self.restarts += 1
         self.metrics.worker_restarts.labels(reason).inc()
-        self.metrics.workers_ready.set(len(self._workers))
+        self._set_ready()
         if self._closing:
             return
-        task = asyncio.get_running_loop().create_task(self._add_worker())
-        task.add_done_callback(lambda t: t.exception() and log.error("respawn failed: %s", t.exception()))
+        task = asyncio.get_running_loop().create_task(self._respawn())
+        self._respawns.add(task)  # a reference, so that the task is not collected midway
+        task.add_done_callback(self._respawns.discard)
 
     def _retry_after_s(self) -> int:
         return max(1, math.ceil((self.waiting + 1) / self.size * self._job_s))
@@ -176,11 +349,7 @@ class WorkerPool:
             self.waiting -= 1
             self.metrics.queue_depth.set(self.waiting)
 
-    async def _call(self, message: tuple, timeout_s: float | None = None) -> tuple[tuple, float, float]:
-        """A job on the next idle render process: its reply, the ms it queued and the ms
-        from the hand-off to the reply.  An ("error", ...) reply is raised here, as the
-        project error or RenderFailed."""
-        timeout_s = timeout_s or self.render_timeout_s
+    def _refuse_if_full(self) -> None:
         if self._idle is None or self._closing:
             raise ShadeplayError("not_ready", "the service is starting or stopping", status=503, headers={"Retry-After": "1"})
         if self._idle.empty() and self.waiting >= self.max_queue:
@@ -192,20 +361,30 @@ class WorkerPool:
                 status=503,
                 headers={"Retry-After": str(self._retry_after_s())},
             )
+
+    async def _attempt(self, message: tuple, timeout_s: float) -> tuple[tuple, _Worker, float]:
+        """The job on the next sound idle process: (reply, worker, hand-off time).  A process
+        found dead or hung on the way is replaced and the next one taken (the job never
+        reached it); raises _Died with the worker when the process died during the job."""
         loop = asyncio.get_running_loop()
-        t0 = time.perf_counter()
         while True:
             worker = await self._next_idle()
             t1 = time.perf_counter()
             self.metrics.in_flight.inc()
+            if self._watchdog is not None:
+                self._watchdog.wake.set()
             try:
-                reply = await loop.run_in_executor(self._executor, worker.call, message, timeout_s)
-                break
+                reply = await loop.run_in_executor(self._executor, worker.call, message, timeout_s, self.ping_timeout_s)
+                return reply, worker, t1
             except _Gone:
                 # Dead before the job reached it (is_alive() can miss a just-killed one):
                 # the job never started, so the next process takes it.
                 log.error("render process %d had died while idle", worker.index)
                 self._replace(worker, "crash")
+            except _Hung:
+                log.error("render process %d did not answer a ping within %g s: replacing it",
+                          worker.index, self.ping_timeout_s)
+                self._replace(worker, "hang")
             except TimeoutError:
                 log.warning("render process %d ran past %.1f s: killing it", worker.index, timeout_s)
                 self._replace(worker, "timeout")
@@ -215,45 +394,93 @@ class WorkerPool:
                     f"the render took longer than the limit of {timeout_s:g} s ({setting}) and was stopped",
                     status=504,
                 ) from None
-            except (EOFError, OSError):
-                log.error("render process %d died during a job", worker.index)
-                self._replace(worker, "crash")
-                raise RenderFailed("the render process died while rendering; it has been replaced") from None
+            except _Died:
+                raise _Died(worker) from None
             finally:
                 self.metrics.in_flight.dec()
+
+    def _died_of_memory(self, worker: _Worker) -> bool:
+        """Whether a process that died during a job ran out of memory: killed by the
+        watchdog, or dead with its data near the limit (a refused allocation in C code)."""
+        if worker.killed_for == "memory":
+            return True
+        return bool(self.memory_limit_mb) and worker.peak_data >= NEAR_LIMIT * self.memory_limit_mb * MiB
+
+    async def _call(self, message: tuple, timeout_s: float | None = None) -> tuple[tuple, float, float, int]:
+        """A job on the next idle render process: its reply, the ms it queued, the ms from
+        the hand-off to the reply, and the attempts it took.  An ("error", ...) reply is
+        raised here, as the project error or RenderFailed; so is a job whose processes died
+        (see the module's docstring)."""
+        timeout_s = timeout_s or self.render_timeout_s
+        self._refuse_if_full()
+        sources = job_sources(message)
+        # A student shader gets one retry: a second death is the shader's, not the machine's.
+        retries = min(1, self.crash_retries) if sources else self.crash_retries
+        t0 = time.perf_counter()
+        attempts = 0
+        while True:
+            attempts += 1
+            try:
+                reply, worker, t1 = await self._attempt(_numbered(message, attempts), timeout_s)
+                break
+            except _Died as died:
+                worker = died.args[0]
+                memory = self._died_of_memory(worker)
+                log.error("render process %d died during a job (attempt %d%s)", worker.index, attempts,
+                          ", out of memory" if memory else "")
+                self._replace(worker, "memory" if memory else "crash")
+                if memory:
+                    exc = memory_exceeded(self.memory_limit_mb)
+                    exc.attempts = attempts
+                    raise exc from None
+                if attempts <= retries:
+                    continue
+                if sources and attempts > 1:
+                    raise compiler_crashed(sources, attempts) from None
+                raise RenderFailed(
+                    f"infrastructure failure: the render process died on {attempts} "
+                    f"attempt{'s' * (attempts != 1)} and has been replaced; this is the service's "
+                    "failure, not the scene's: retry", attempts=attempts) from None
         t2 = time.perf_counter()
         self._job_s = 0.8 * self._job_s + 0.2 * (t2 - t1)
-        self._idle.put_nowait(worker)
+        if reply[0] == "error" and len(reply) > 5 and reply[5].get("replace"):
+            log.warning("render process %d asked to be replaced after a failed job (%s)", worker.index, reply[1])
+            self._replace(worker, "memory" if reply[1] == "render_memory_exceeded" else "unsound")
+        else:
+            self._idle.put_nowait(worker)
         if reply[0] == "error":
-            _raise(reply)
-        return reply, (t1 - t0) * 1e3, (t2 - t1) * 1e3
+            _raise(reply, attempts)
+        return reply, (t1 - t0) * 1e3, (t2 - t1) * 1e3, attempts
 
     async def render(self, scene, debug: dict | None = None, fmt: dict | None = None) -> RenderOutput:
         """``scene``: a validated Scene (sent as it is: not validated again there) or its dict;
-        ``fmt``: the image format (server/encode.py), PNG when None."""
-        reply, queue_ms, call_ms = await self._call(("render", scene, debug, fmt))
+        ``fmt``: the image format (server/encode.py), PNG when None.  ``meta["attempts"]``:
+        the render processes it took (more than 1 after a crash)."""
+        reply, queue_ms, call_ms, attempts = await self._call(("render", scene, debug, fmt))
         self.rendered += 1
         meta = reply[2]
+        meta["attempts"] = attempts
         return RenderOutput(reply[1], meta, queue_ms, max(0.0, call_ms - meta.pop("job_ms", call_ms)))
 
     async def grade_pair(self, pair: dict) -> dict:
         """One graded pair (server/quality/grading.py: grade_pair) rendered and compared on a
-        render process: the metrics never run in the web process."""
-        reply, _, _ = await self._call(("grade", pair))
-        return reply[1]
+        render process: the metrics never run in the web process.  ``"attempts"``: the
+        render processes it took."""
+        reply, _, _, attempts = await self._call(("grade", pair))
+        return dict(reply[1], attempts=attempts)
 
     async def tradeoff(self, plan: dict, timeout_s: float) -> dict:
         """A whole sweep on one render process, so that its times compare."""
-        reply, _, _ = await self._call(("tradeoff", plan), timeout_s)
+        reply, _, _, _ = await self._call(("tradeoff", plan), timeout_s)
         return reply[1]
 
     async def bake(self, scene_dict: dict, size: int) -> tuple:
         """The scene's lighting as a size² map of its UVs: (pixels, meta)."""
-        reply, _, _ = await self._call(("bake", scene_dict, size))
+        reply, _, _, _ = await self._call(("bake", scene_dict, size))
         return reply[1], reply[2]
 
     async def info(self) -> dict:
-        reply, _, _ = await self._call(("info",))
+        reply, _, _, _ = await self._call(("info",))
         return reply[1]
 
     async def close(self) -> None:
@@ -278,5 +505,8 @@ class WorkerPool:
             await loop.run_in_executor(self._executor, worker.process.join, 5)
             worker.kill()
         self._workers.clear()
+        if self._watchdog is not None:
+            self._watchdog.stopping = True
+            self._watchdog.wake.set()
         self.metrics.workers_ready.set(0)
         self._executor.shutdown(wait=False)

@@ -1,5 +1,7 @@
 """The worker pool's hand-off: a job sent to a render process that has already died never
-started, so it is told apart from one that died during the job."""
+started, so it is told apart from one that died during the job; a process that does not
+answer a ping never gets the job.  And, without GL, the pieces of the pool's limits: the
+line a compiler crash points at, the attempts a failure carries."""
 
 from __future__ import annotations
 
@@ -7,12 +9,71 @@ import multiprocessing as mp
 
 import pytest
 
-from server.worker.pool import _Gone, _Worker
+from server.errors import RenderFailed
+from server.worker.compiler_crash import busiest_line, compiler_crashed, job_sources
+from server.worker.pool import _Gone, _Hung, _numbered, _Worker
+from server.worker.process import memory_exceeded
+
+
+def _worker():
+    worker = object.__new__(_Worker)  # no process: only the pipe matters here
+    worker.conn, peer = mp.get_context("spawn").Pipe(duplex=True)
+    return worker, peer
 
 
 def test_a_job_sent_to_a_dead_process_is_gone_not_failed():
-    worker = object.__new__(_Worker)  # no process: only the pipe matters here
-    worker.conn, peer = mp.get_context("spawn").Pipe(duplex=True)
+    worker, peer = _worker()
     peer.close()  # what a killed process leaves behind
     with pytest.raises(_Gone):
         worker.call(("render", {}, None), timeout=1.0)
+
+
+def test_a_process_that_does_not_answer_a_ping_is_hung_and_gets_no_job():
+    worker, peer = _worker()  # the peer never answers: a stopped process
+    with pytest.raises(_Hung):
+        worker.call(("render", {}, None), timeout=1.0, ping_s=0.05)
+    assert peer.recv() == ("ping",) and not peer.poll(0)  # the job itself was never sent
+
+
+def test_a_ping_to_a_dead_process_is_gone():
+    worker, peer = _worker()
+    peer.close()
+    with pytest.raises(_Gone):
+        worker.ping(1.0)
+
+
+def test_the_busiest_line_is_the_one_with_most_operators_comments_aside():
+    source = "#version 410 core\n// a+b+c+d+e+f+g\nvoid main() {\n  float s = a*b + c;\n  /* x+y+z+w+q+r */ float t = a+b;\n}\n"
+    assert busiest_line(source) == (4, 3)
+    assert busiest_line("x = a+b+c;\n/* a\n+b+c+d+e */\ny = a+b+c+d;\n") == (4, 4)  # lines counted through comments
+    assert busiest_line("a==b && c<=d\n") == (1, 3)  # a two-character operator counts once
+
+
+def test_a_compiler_crash_names_the_stage_and_line_of_the_longest_expression():
+    sources = {"vertex": "void main() {\n gl_Position = vec4(a+b);\n}\n",
+               "fragment": "out vec4 c;\nvoid main() {\n float s = a+a+a+a+a;\n c = vec4(s);\n}\n"}
+    exc = compiler_crashed(sources, attempts=2)
+    assert exc.status == 422 and exc.type == "shader_compiler_crashed" and exc.attempts == 2
+    assert exc.message.startswith("the GLSL compiler crashed on your shader; simplify the expression at line 3")
+    assert exc.errors[0] == {"stage": "fragment", "line": 3, "column": 1, "message": exc.message}
+
+
+def test_student_sources_of_renders_and_grade_pairs():
+    shader = {"fragment": "void main() {}"}
+    assert job_sources(("render", {"shader": shader}, None, None)) == {"fragment": "void main() {}"}
+    assert job_sources(("render", {"width": 8}, None, None)) == {}
+    assert job_sources(("grade", {"reference": {"image": "sha256:x"}, "submission": {"shader": shader}})) == shader
+    assert job_sources(("bake", {"shader": shader}, 64)) == {}
+
+
+def test_failures_carry_attempts_and_the_memory_limit():
+    assert RenderFailed("x").attempts == 1 and RenderFailed("x", attempts=3).attempts == 3
+    exc = memory_exceeded(1500)
+    assert exc.status == 422 and exc.type == "render_memory_exceeded"
+    assert "SHADEPLAY_RENDER_MEMORY_MB=1500" in exc.message and "1500 MiB" in exc.message
+
+
+def test_only_a_renders_test_hooks_learn_the_attempt():
+    assert _numbered(("render", {}, {"crash": 1}, None), 2) == ("render", {}, {"crash": 1, "attempt": 2}, None)
+    assert _numbered(("render", {}, None, None), 2) == ("render", {}, None, None)
+    assert _numbered(("grade", {}), 2) == ("grade", {})
