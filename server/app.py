@@ -27,6 +27,7 @@ from server.logs import configure_logging, request_id_var
 from server.metrics import Metrics
 from server.png_cache import PngCache
 from server.render_service import RenderService
+from server.worker.cpu import CpuPool, memory_mb
 from server.worker.pool import WorkerPool
 
 STATIC_DIR = Path(__file__).resolve().parents[1] / "static"
@@ -55,18 +56,27 @@ def create_app(settings: Settings | None = None) -> FastAPI:
     async def lifespan(app: FastAPI):
         pool = WorkerPool(
             settings.workers, settings.render_timeout_s, settings.max_queue, metrics,
-            config={"asset_dir": str(Path(settings.asset_dir).resolve())},
+            config={"asset_dir": str(Path(settings.asset_dir).resolve()),
+                    "memory_limit_mb": settings.render_memory_limit_mb()},
+            crash_retries=settings.crash_retries, ping_timeout_s=settings.ping_timeout_s,
         )
         app.state.render_service = RenderService(pool, PngCache(settings.png_cache_bytes), metrics)
         # First the job backend: a Redis that refuses us stops the start here, before any
         # render process is spawned, saying why (server/jobs/rq.py).
         await jobs.start(app.state.render_service)
+        # CPU work that is not rendering (uploads, storing bakes) runs in processes of its
+        # own, so that the event loop only does I/O (server/worker/cpu.py).
+        cpu = CpuPool(settings.cpu_workers, settings.cpu_queue, metrics, memory_mb(settings),
+                      settings.log_format, settings.log_level)
+        cpu.start()
         try:
             await pool.start()
         except BaseException:
             await jobs.close()
+            await cpu.close()
             raise
         app.state.pool = pool
+        app.state.cpu = cpu
         runner = asyncio.create_task(jobs.run())
         try:
             yield
@@ -75,7 +85,9 @@ def create_app(settings: Settings | None = None) -> FastAPI:
             with contextlib.suppress(asyncio.CancelledError):
                 await runner
             app.state.pool = None
+            app.state.cpu = None
             await pool.close()
+            await cpu.close()
             await jobs.close()
 
     # /docs and /redoc are served below from vendored assets (no CDN).
@@ -87,6 +99,7 @@ def create_app(settings: Settings | None = None) -> FastAPI:
     app.state.settings = settings
     app.state.metrics = metrics
     app.state.pool = None
+    app.state.cpu = None
     app.state.assets = Assets(AssetStore(settings.asset_dir))
     # The job backend, picked once: SQLite, or the Redis queue with SHADEPLAY_REDIS_URL.
     app.state.jobs = jobs = make_jobs(settings, app.state.assets)

@@ -10,11 +10,12 @@ from fastapi import APIRouter, Request, Response
 from fastapi.responses import JSONResponse
 
 from server.api.body import read_json
-from server.api.deps import AssetsDep, PoolDep, SettingsDep
+from server.api.deps import AssetsDep, CpuDep, PoolDep, SettingsDep
 from server.api.models import BakeResult
 from server.api.openapi import BINARY, BODY, RENDERS, errors, header, json_body
 from server.api.requests import BakeRequest
-from server.encode import encode_png
+from server.assets.upload import store_image
+from server.disk import require_free
 from server.errors import invalid, is_int
 from server.scene.baked import DEFAULT_BAKE_SIDE, MAX_BAKE_SIDE, MIN_BAKE_SIDE, baked_scene
 from server.scene.parse import parse_scene
@@ -44,10 +45,12 @@ def _size(data: dict, settings) -> int:
               "description": "the map is stored: its asset, the scene that shows it, coverage and timings; "
                              "with Accept: image/png, the map itself"},
         200: {"model": BakeResult, **AS_PNG, "description": "the same map was baked before (the stored asset is reused)"},
-        **errors(*BODY, *RENDERS),
+        **errors(*BODY, *RENDERS, 507),
     },
 )
-async def bake(request: Request, pool: PoolDep, settings: SettingsDep, assets: AssetsDep) -> Response:
+async def bake(request: Request, pool: PoolDep, cpu: CpuDep, settings: SettingsDep, assets: AssetsDep) -> Response:
+    root = assets.root
+    require_free(root, settings.min_free_mb, "the bake")
     data = await read_json(request, settings.max_body_bytes)
     if not isinstance(data, dict):
         raise invalid([], 'a bake request is a JSON object {"scene": {...}, "size": N}')
@@ -59,14 +62,16 @@ async def bake(request: Request, pool: PoolDep, settings: SettingsDep, assets: A
     size = _size(data, settings)
     scene = parse_scene(data["scene"], settings, prefix=("scene",), assets=assets)
     pixels, meta = await pool.bake(scene.model_dump(mode="json"), size)
-    asset_id, created = assets.put_image(pixels)
+    # Hashing, compressing and writing the map (and its PNG) run in a CPU worker, not on the loop.
+    as_png = "image/png" in request.headers.get("accept", "")
+    asset_id, created, asset, png = await cpu.run(store_image, root, pixels, as_png)
+    del pixels
     status = 201 if created else 200
-    if "image/png" in request.headers.get("accept", ""):
-        return Response(encode_png(pixels), status_code=status, media_type="image/png",
-                        headers={"X-Shadeplay-Asset": asset_id})
+    if as_png:
+        return Response(png, status_code=status, media_type="image/png", headers={"X-Shadeplay-Asset": asset_id})
     return JSONResponse(
         {
-            "asset": assets.meta(asset_id),
+            "asset": asset,
             "scene": baked_scene(scene, asset_id),
             "coverage": round(meta["coverage"], 6),
             "uv_area": round(meta["uv_area"], 6),

@@ -12,6 +12,7 @@ from server.errors import ShadeplayError
 from server.jobs import Jobs
 from server.metrics import Metrics
 from server.render_service import RenderService
+from server.worker.cpu import CpuPool
 from server.worker.pool import WorkerPool
 
 
@@ -25,6 +26,14 @@ def get_pool(request: Request) -> WorkerPool:
 def get_renderer(request: Request) -> RenderService:
     get_pool(request)
     return request.app.state.render_service
+
+
+def get_cpu(request: Request) -> CpuPool:
+    """The CPU pool for work that is not rendering (uploads, storing bakes)."""
+    cpu = getattr(request.app.state, "cpu", None)
+    if cpu is None:
+        raise ShadeplayError("not_ready", "the service is starting or stopping", status=503, headers={"Retry-After": "1"})
+    return cpu
 
 
 def get_app_settings(request: Request) -> Settings:
@@ -50,3 +59,4 @@ RenderDep = Annotated[RenderService, Depends(get_renderer)]
 SettingsDep = Annotated[Settings, Depends(get_app_settings)]
 MetricsDep = Annotated[Metrics, Depends(get_metrics)]
 JobsDep = Annotated[Jobs, Depends(get_jobs)]
+CpuDep = Annotated[CpuPool, Depends(get_cpu)]

@@ -30,6 +30,10 @@ COORD_BOUND = 1e9
 MIN_EXTENT = 1e-9
 ZERO_NORMAL = 1e-12  # a given normal shorter than this has no direction: recomputed
 UNIT_TOLERANCE = 1e-3  # one whose length is off 1 by more is counted as renormalised
+# A glTF's nodes, and how deep they nest: trimesh spends ~0.3 ms a node (20,000: 6-8 s of a
+# CPU worker), and a model's hierarchy is tens of levels deep (a skeleton), not thousands.
+MAX_GLTF_NODES = 50_000
+MAX_GLTF_DEPTH = 1_000
 
 PNG_SIGNATURE = b"\x89PNG\r\n\x1a\n"
 JPEG_SIGNATURE = b"\xff\xd8\xff"
@@ -69,18 +73,47 @@ def check_gltf_nodes(data: bytes, field: str) -> None:
     for i, node in enumerate(nodes):
         children = node.get("children", []) if isinstance(node, dict) else []
         for c in children if isinstance(children, list) else []:
-            if not isinstance(c, int) or not 0 <= c < len(nodes):
+            if not isinstance(c, int) or isinstance(c, bool) or not 0 <= c < len(nodes):
                 raise _bad(f"{field}: glTF node {i} has a child {json.dumps(c)[:40]} that is not a node index", [field])
             if c in parent or c == i:
                 raise _bad(f"{field}: glTF node {c} has more than one parent or is its own child: the node graph must be a tree", [field])
             parent[c] = i
-    for start in range(len(nodes)):
-        seen, n = set(), start
-        while n in parent:
-            if n in seen:
-                raise _bad(f"{field}: the glTF node graph has a cycle through node {n}", [field])
-            seen.add(n)
-            n = parent[n]
+    if len(nodes) > MAX_GLTF_NODES:
+        raise _bad(f"{field}: the glTF file has {len(nodes)} nodes, over the limit of {MAX_GLTF_NODES}; merge its "
+                   "meshes before exporting", [field], status=413, kind="too_large")
+    cycle, depth = walk_tree(parent, len(nodes))
+    if cycle is not None:
+        raise _bad(f"{field}: the glTF node graph has a cycle through node {cycle}", [field])
+    if depth > MAX_GLTF_DEPTH:
+        raise _bad(f"{field}: the glTF node hierarchy is {depth} levels deep, over the limit of {MAX_GLTF_DEPTH}; "
+                   "flatten it before exporting", [field], status=413, kind="too_large")
+
+
+def walk_tree(parent: dict[int, int], count: int, steps: list | None = None) -> tuple[int | None, int]:
+    """(a node on a cycle of the parent links or None, the deepest node's depth): one pass,
+    each node visited once (walking from every node to its root was quadratic on a chain:
+    20,000 nodes, 34 s).  ``steps``, when given, gets the number of links followed."""
+    ON_PATH, DONE = 1, 2
+    state = bytearray(count)
+    depth = [0] * count
+    followed = deepest = 0
+    for start in range(count):
+        path, n = [], start
+        while n is not None and not state[n]:
+            state[n] = ON_PATH
+            path.append(n)
+            n = parent.get(n)
+            followed += 1
+        if n is not None and state[n] == ON_PATH:  # came back to this walk's own path
+            return n, deepest
+        d = depth[n] + 1 if n is not None else 0  # below a node already walked, or a root
+        for m in reversed(path):
+            state[m], depth[m] = DONE, d
+            d += 1
+        deepest = max(deepest, d - 1)
+    if steps is not None:
+        steps.append(followed)
+    return None, deepest
 
 
 def _first(mask: np.ndarray) -> int:

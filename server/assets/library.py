@@ -2,6 +2,8 @@
 
 from __future__ import annotations
 
+import os
+
 import numpy as np
 
 from server.assets import builtin
@@ -17,6 +19,12 @@ class Assets:
     def __init__(self, store: AssetStore) -> None:
         self.store = store
         self._derived: LRU[np.ndarray] = LRU(8)
+
+    @property
+    def root(self) -> str:
+        """The store's directory, absolute: where a CPU worker writes an upload or a bake
+        (server/assets/upload.py) and where the free-space floor is measured."""
+        return os.path.abspath(self.store.root)
 
     def put(self, kind: str, arrays: dict, meta: dict) -> tuple[str, bool]:
         """Store an upload (content-addressed): its id, and whether it is new."""

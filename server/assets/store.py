@@ -3,16 +3,20 @@
 An asset is a few numpy arrays in its normalised form (what the renderer uses) plus a
 little metadata.  Its id is ``sha256:<hex>`` of that normalised content, so the same mesh
 or image uploaded twice — in any file format that decodes to the same arrays — has one id.
-Each asset is one ``<hex>.npz`` file, written to a temporary file in the same directory
-and renamed into place: a crash leaves either the whole asset or nothing.
+Each asset is one ``<hex>.npz`` file, its arrays deflated (an image or cubemap is
+stored as its 8-bit pixels, compressed: a 344 KiB cubemap upload once stored 288 MiB as
+raw pixels), written to a temporary file in the same directory and renamed into place: a
+crash or a full disk leaves either the whole asset or nothing.  np.load reads it exactly.
 """
 
 from __future__ import annotations
 
+import contextlib
 import hashlib
 import json
 import os
 import tempfile
+import time
 from pathlib import Path
 from typing import Any
 
@@ -22,6 +26,30 @@ from server.errors import ShadeplayError
 from server.lru import LRU
 
 PREFIX = "sha256:"
+TEMP_PREFIXES = (".upload-", ".body-")  # a write in progress; an upload's body for a CPU worker
+STALE_S = 3600.0
+
+
+# Pixel arrays are stored as their 2-D difference (each texel less its upper and left
+# neighbours, plus the upper-left: mod 256), which deflate then shrinks as PNG's filters
+# let it: a ramp PNG of 2 KB stored 95 KB as raw pixels deflated (48×), 2 KB as differences.
+DIFFERENCED = "@d2"
+
+
+def difference(a: np.ndarray) -> np.ndarray:
+    """(…, H, W, C) uint8 -> its 2-D difference, mod 256 (exactly invertible: undifference)."""
+    d = a.copy()
+    d[..., 1:, :, :] -= a[..., :-1, :, :]
+    d[..., :, 1:, :] -= d[..., :, :-1, :].copy()
+    return d
+
+
+def undifference(d: np.ndarray) -> np.ndarray:
+    return np.cumsum(np.cumsum(d, axis=-2, dtype=np.uint8), axis=-3, dtype=np.uint8)
+
+
+def _pixels(a: np.ndarray) -> bool:
+    return a.dtype == np.uint8 and a.ndim >= 3 and a.shape[-1] in (3, 4)
 
 
 def content_id(kind: str, arrays: dict[str, np.ndarray]) -> str:
@@ -43,6 +71,22 @@ def cubemap_asset(faces: np.ndarray) -> tuple[dict[str, np.ndarray], dict[str, A
     return {"faces": faces}, {"face_size": int(faces.shape[1])}
 
 
+def too_large_stored(size: int, max_bytes: int) -> ShadeplayError:
+    return ShadeplayError("too_large", f"file: stored, the decoded upload would take {size} bytes, over the limit of "
+                          f"{max_bytes} bytes for a file of its size ({AMPLIFICATION}× the upload, or "
+                          f"{FLOOR_BYTES // (1024 * 1024)} MiB); send a smaller image or mesh", status=413, loc=["file"])
+
+
+# Stored bytes per uploaded byte, at most (or FLOOR_BYTES, for small files): what an
+# upload can cost the disk.  Measured worst among real content: 19× (a noisy JPEG at quality 10).
+AMPLIFICATION = 32
+FLOOR_BYTES = 4 * 1024 * 1024
+
+
+def stored_limit(uploaded: int) -> int:
+    return max(AMPLIFICATION * uploaded, FLOOR_BYTES)
+
+
 def unknown(asset_id: str, loc: list | None = None) -> ShadeplayError:
     return ShadeplayError("unknown_asset", f"no asset {asset_id!r}: upload it to POST /v1/assets first", status=404 if loc is None else 422, loc=loc)
 
@@ -51,8 +95,19 @@ class AssetStore:
     def __init__(self, root: str | Path, cache_entries: int = 32) -> None:
         self.root = Path(root)
         self.root.mkdir(parents=True, exist_ok=True)
+        self._clear_stale()
         self._cache: LRU[tuple[dict, dict[str, np.ndarray]]] = LRU(cache_entries)
         self._meta: LRU[dict] = LRU(1024)
+
+    def _clear_stale(self) -> None:
+        """Temporary files a killed process left (a write's, an upload body's): an hour old,
+        no live write of any replica sharing the directory still owns them."""
+        cutoff = time.time() - STALE_S
+        for p in self.root.glob(".*-*"):
+            if p.name.startswith(TEMP_PREFIXES):
+                with contextlib.suppress(OSError):
+                    if p.stat().st_mtime < cutoff:
+                        p.unlink()
 
     def _path(self, asset_id: str) -> Path:
         if not asset_id.startswith(PREFIX):
@@ -62,25 +117,33 @@ class AssetStore:
             raise unknown(asset_id)
         return self.root / f"{hexpart}.npz"
 
-    def put(self, kind: str, arrays: dict[str, np.ndarray], meta: dict[str, Any]) -> tuple[str, bool]:
-        """Store; returns (id, created).  Storing existing content again changes nothing."""
+    def put(self, kind: str, arrays: dict[str, np.ndarray], meta: dict[str, Any],
+            max_bytes: int | None = None) -> tuple[str, bool]:
+        """Store; returns (id, created).  Storing existing content again changes nothing.
+        ``max_bytes``: a file that would be larger is not kept (413: the upload's
+        amplification bound, docs/uploads.md)."""
         for name, a in arrays.items():  # ingest's checks make this unreachable from input
             if a.dtype.kind == "f" and not np.isfinite(a).all():
                 raise ValueError(f"refusing to store non-finite values in {kind} array {name}")
-        asset_id = content_id(kind, arrays)
+        asset_id = content_id(kind, arrays)  # of the arrays themselves: ids never depend on the file format
         path = self._path(asset_id)
         if path.exists():
             return asset_id, False
         meta = dict(meta, id=asset_id, kind=kind)
-        payload = dict(arrays, _meta=np.frombuffer(json.dumps(meta, allow_nan=False).encode(), dtype=np.uint8))
+        payload = {(name + DIFFERENCED if _pixels(a) else name): (difference(a) if _pixels(a) else a)
+                   for name, a in arrays.items()}
+        payload["_meta"] = np.frombuffer(json.dumps(meta, allow_nan=False).encode(), dtype=np.uint8)
         fd, tmp = tempfile.mkstemp(prefix=".upload-", suffix=".tmp", dir=self.root)
         try:
             with os.fdopen(fd, "wb") as f:
-                np.savez(f, **payload)
+                np.savez_compressed(f, **payload)  # deflated; np.load reads it exactly
                 f.flush()
+                size = f.tell()
+                if max_bytes is not None and size > max_bytes:
+                    raise too_large_stored(size, max_bytes)
                 os.fsync(f.fileno())
             os.replace(tmp, path)  # atomic on POSIX: the asset appears whole or not at all
-        except BaseException:
+        except BaseException:  # ENOSPC included: the temporary file goes, nothing half-written stays
             Path(tmp).unlink(missing_ok=True)
             raise
         return asset_id, True
@@ -111,6 +174,8 @@ class AssetStore:
         with np.load(path, allow_pickle=False) as z:
             arrays = {k: z[k] for k in z.files if k != "_meta"}
             meta = self._read_meta(z, path)
+        for k in [k for k in arrays if k.endswith(DIFFERENCED)]:  # back to the pixels, exactly
+            arrays[k[:-len(DIFFERENCED)]] = undifference(arrays.pop(k))
         self._cache.put(asset_id, (meta, arrays))
         return meta, arrays
 

@@ -23,8 +23,10 @@ from hypothesis import HealthCheck, given, settings, strategies as st
 from PIL import Image, ImageFile
 
 from server.app import create_app
+from server.assets.ingest import read_image
 from server.assets.store import AssetStore
 from server.config import Settings
+from server.errors import ShadeplayError
 from server.scene.parse import parse_scene
 from tests.support import interior
 
@@ -331,12 +333,18 @@ def test_bombs_get_413_before_any_decoding(env, decodes, name, data, declared):
     elapsed = time.monotonic() - t0
     assert r.status_code == 413 and r.json()["type"] == "too_large", r.text
     assert declared in r.json()["message"] and "SHADEPLAY_MAX_TEXTURE_SIDE" in r.json()["message"], r.json()
-    assert decodes == [], "a pixel was decoded"
     assert stored(assets) == before and elapsed < 5
+    # Decoding runs in a CPU worker process, out of the spy's sight: what that process runs
+    # (ingest.read_image) is watched here, in this one.
+    with pytest.raises(ShadeplayError) as refused:
+        read_image(data, "file", LIMITS["max_texture_side"])
+    assert refused.value.status == 413 and declared in refused.value.message
+    assert decodes == [], "a pixel was decoded"
     # The spy can see a decode: a real image of the same kind is decoded.
     good = io.BytesIO()
     Image.fromarray(np.zeros((8, 8, 3), np.uint8)).save(good, "PNG" if name == "png" else "JPEG")
     assert post(client, {"file": (f"ok.{name}", good.getvalue())}).status_code in (200, 201)
+    read_image(good.getvalue(), "file", LIMITS["max_texture_side"])
     assert decodes and set(decodes) == {"PNG" if name == "png" else "JPEG"}
 
 
@@ -623,3 +631,60 @@ def test_accepted_meshes_agree_with_the_reference(env, renderer, case):
 
 
 TOLERANCE_255 = 0.05
+
+
+# --- issue 25: the glTF node check is linear ---------------------------------------------
+
+
+def _gltf_nodes(nodes: list) -> bytes:
+    import json
+
+    js = json.dumps({"asset": {"version": "2.0"}, "nodes": nodes}).encode()
+    js += b" " * (-len(js) % 4)
+    body = struct.pack("<I4s", len(js), b"JSON") + js
+    return struct.pack("<4sII", b"glTF", 2, 12 + len(body)) + body
+
+
+def chain(n: int) -> list:
+    return [{"children": [i + 1]} for i in range(n - 1)] + [{}]
+
+
+@pytest.mark.parametrize("n", [2_000, 200_000])
+def test_the_node_check_follows_each_link_once(n):
+    """Counted, not timed: walking from every node to its root followed n²/2 links on a chain."""
+    from server.assets.ingest import walk_tree
+
+    parent = {i + 1: i for i in range(n - 1)}
+    steps: list[int] = []
+    assert walk_tree(parent, n, steps) == (None, n - 1)
+    assert steps == [n]
+
+
+@pytest.mark.parametrize("name, nodes, message", [
+    ("a cycle", [{"children": [1]}, {"children": [2]}, {"children": [0]}], "cycle through node"),
+    ("a cycle below a root", [{"children": [1]}, {"children": [2]}, {"children": [3]}, {"children": [1]}], "more than one parent"),
+    ("a loop with no root", [{}, {"children": [2]}, {"children": [1]}], "cycle through node"),
+    ("two parents", [{"children": [2]}, {"children": [2]}, {}], "more than one parent"),
+    ("its own child", [{"children": [0]}], "its own child"),
+    ("a child that is true", [{"children": [True]}, {}], "not a node index"),
+])
+def test_graphs_that_are_not_trees_are_refused(env, name, nodes, message):
+    client, assets = env
+    before = stored(assets)
+    r = post(client, {"file": ("g.glb", _gltf_nodes(nodes))})
+    assert r.status_code == 422 and r.json()["loc"] == ["file"] and message in r.json()["message"], (name, r.text)
+    assert stored(assets) == before
+
+
+def test_deep_or_huge_node_graphs_are_413_before_trimesh(env):
+    client, _ = env
+    r = post(client, {"file": ("many.glb", _gltf_nodes(chain(60_000)))})
+    assert r.status_code == 413 and "60000 nodes, over the limit of 50000" in r.json()["message"], r.text
+    from server.assets.ingest import check_gltf_nodes
+
+    with pytest.raises(ShadeplayError, match="over the limit of 50000"):  # the 22 MB kind of file
+        check_gltf_nodes(_gltf_nodes(chain(1_000_000)), "file")
+    r = post(client, {"file": ("deep.glb", _gltf_nodes(chain(1_002)))})
+    assert r.status_code == 413 and "1001 levels deep" in r.json()["message"], r.text
+    wide = [{"children": list(range(1, 1_001))}] + [{}] * 1_000  # 1,001 nodes, one level: no refusal for depth
+    assert "levels deep" not in post(client, {"file": ("wide.glb", _gltf_nodes(wide))}).json()["message"]
