@@ -1,6 +1,8 @@
 """Every rejection SCENE.md lists, as (name, body, expected loc).  Shared by the schema
 unit tests and the HTTP tests, so both check the same list."""
 
+_FRAG = "#version 330\nout vec4 c;\nvoid main() { c = vec4(1.0); }\n"
+
 REJECTIONS = [
     ("unknown top-level field", {"colour": [1, 0, 0]}, ["colour"]),
     ("unknown nested field", {"material": {"shine": 3}}, ["material", "shine"]),
@@ -68,4 +70,9 @@ REJECTIONS = [
     ("unknown precision", {"quality": {"precision": "rgb10"}}, ["quality", "precision"]),
     ("environment samples over 1024", {"quality": {"environment_samples": 2048}}, ["quality", "environment_samples"]),
     ("reflection roughness over 1", {"environment": {"cubemap": "builtin:sky", "reflect": {"roughness": 2}}}, ["environment", "reflect", "roughness"]),
+    # Once a 502 (the renderer met it) and validator internals in the message.
+    ("ragged uniform matrix", {"shader": {"fragment": _FRAG, "uniforms": {"u_m": [[1, 0], [0, 1, 0]]}}}, ["shader", "uniforms", "u_m"]),
+    ("uniform matrix row of one", {"shader": {"fragment": _FRAG, "uniforms": {"u_m": [[1, 0], [0]]}}}, ["shader", "uniforms", "u_m"]),
+    ("uniform of a string", {"shader": {"fragment": _FRAG, "uniforms": {"u_m": "identity"}}}, ["shader", "uniforms", "u_m"]),
+    ("uniform overflow to inf", '{"shader": {"fragment": "void main() {}", "uniforms": {"u_m": [1e400, 0]}}}', ["shader", "uniforms", "u_m"]),
 ]

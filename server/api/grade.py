@@ -2,24 +2,24 @@
 
 from __future__ import annotations
 
-import asyncio
+import json
 
 from fastapi import APIRouter, Request
 from fastapi.responses import JSONResponse
 
+from server.admission import SAFETY, admit_grade, pair_cost, refuse, speed_of
 from server.api.body import read_json
 from server.api.deps import AssetsDep, JobsDep, RenderDep, SettingsDep
 from server.api.models import Comparison, GradeResult, Job, JobQueued
 from server.api.openapi import BODY, RENDERS, errors, json_body
 from server.api.requests import CompareRequest, GradeRequest
-from server.encode import decode_png
 from server.errors import ShadeplayError, invalid
 from server.quality.grading import check_request, grade, tolerance_of
-from server.quality.metrics import compare
 from server.scene.parse import parse_scene
 
 router = APIRouter(tags=["grading"])
 
+SCORES = ("flip", "psnr", "max_abs", "over_tolerance_pct", "ssim", "worst_pixel")
 
 
 def renderer_fn(service):
@@ -27,6 +27,18 @@ def renderer_fn(service):
         return (await service.render(scene)).png
 
     return render
+
+
+def crash_hook(request: Request, settings) -> dict | None:
+    """X-Shadeplay-Test-Crash-Scenes: 0,2 kills the render process that grades those scenes'
+    pairs; honoured only with SHADEPLAY_TEST_HOOKS (tests of "a crash is never a grade")."""
+    raw = request.headers.get("x-shadeplay-test-crash-scenes")
+    if not settings.test_hooks or raw is None:
+        return None
+    try:
+        return {"crash_scenes": sorted({int(p) for p in raw.split(",") if p.strip()})}
+    except ValueError:
+        raise ShadeplayError("validation_error", "X-Shadeplay-Test-Crash-Scenes is a list of scene indices: 0,2") from None
 
 
 @router.post(
@@ -39,15 +51,32 @@ def renderer_fn(service):
                                                    "(a scene that could not be graded carries its error)"},
         202: {"model": JobQueued, "description": 'with "async": true, the job to poll at GET /v1/jobs/{id}',
               "links": {"getJob": {"operationId": "getJob", "parameters": {"job_id": "$response.body#/job"}}}},
-        **errors(*BODY, 503),
+        **errors(*BODY, *RENDERS, 507),  # 502: no scene could be graded; 507: no room for a new job
     },
 )
 async def grade_route(request: Request, service: RenderDep, settings: SettingsDep, assets: AssetsDep, jobs: JobsDep):
     req = check_request(await read_json(request, settings.max_body_bytes), settings.max_grade_scenes)
+    admit_grade(req, settings, speed_of(request), assets)  # admission by cost, before anything is queued
+    debug = crash_hook(request, settings)
+    if debug:
+        req["debug"] = debug
     if req["async"]:
         job_id = await jobs.create("grade", req, len(req["scenes"]))
         return JSONResponse({"job": job_id, "status": "queued", "url": f"/v1/jobs/{job_id}"}, status_code=202)
     return await grade(req, service, settings, assets, concurrency=service.processes)  # pairs graded on the render processes
+
+
+def _json_safe(job: dict) -> dict:
+    """A stored job as JSON can carry it.  A result holding a non-finite number (stored before
+    such thresholds were refused) made every GET of the job a 500: it reads as failed."""
+    try:
+        json.dumps(job, allow_nan=False)
+        return job
+    except ValueError:
+        safe = {k: job[k] for k in ("id", "kind", "done", "total", "attempts") if k in job}
+        return dict(safe, status="failed", error={
+            "type": "invalid_job", "message": "this job's stored result holds a number JSON cannot carry (a "
+                                              "non-finite threshold, refused since): send the grade again"})
 
 
 @router.get("/v1/jobs/{job_id}", operation_id="getJob", response_model=None, responses={200: {"model": Job}, **errors(404)})
@@ -55,7 +84,7 @@ async def job(job_id: str, jobs: JobsDep) -> dict:
     found = await jobs.get(job_id)
     if found is None:
         raise ShadeplayError("unknown_job", f"no job {job_id!r}", status=404)
-    return found
+    return _json_safe(found)
 
 
 @router.post("/v1/compare", operation_id="compare", openapi_extra=json_body(CompareRequest), response_model=None,
@@ -69,6 +98,20 @@ async def compare_route(request: Request, service: RenderDep, settings: Settings
     b = parse_scene(body["b"], settings, prefix=("b",), assets=assets)
     if (a.width, a.height) != (b.width, b.height):
         raise invalid(["b", "width"], "both scenes need the same width and height")
-    pa, pb = await asyncio.gather(service.render(a), service.render(b))
-    c = await asyncio.to_thread(compare, decode_png(pa.png), decode_png(pb.png), tolerance)
-    return {"scores": c.scores(), "heatmap": c.heatmap_data_url(), "etags": [pa.etag, pb.etag]}
+    # A graded pair (a the reference, as compare(a, b) always took it): both rendered and
+    # compared on one render process, so the web process holds only the answer, never the
+    # images or the metrics (FLIP at 4096² held the GIL for 20 s and the web process at 4 GB).
+    same = service.etag(a) == service.etag(b)
+    # Admission by cost, as a grade's pair: within one render timeout, or refused up front.
+    speed = speed_of(request)
+    cost = pair_cost(a, None if same else b, assets, speed.max_samples)
+    if cost.ms * speed.factor > SAFETY * settings.render_timeout_s * 1e3:
+        raise refuse(cost, speed, settings.render_timeout_s, "SHADEPLAY_RENDER_TIMEOUT_S",
+                     "comparing these scenes (both rendered and compared on one render process)", ("a",))
+    pair = {"reference": {"scene": a}, "submission": None if same else b,
+            "metric": "flip", "threshold": 0.0, "tolerance": tolerance}
+    out = await service.grade_pair(pair)
+    if "error" in out:
+        e = out["error"]
+        raise ShadeplayError(e["type"], e["message"], loc=e.get("loc"), errors=e.get("errors"))
+    return {"scores": {k: out[k] for k in SCORES}, "heatmap": out["heatmap"], "etags": [service.etag(a), service.etag(b)]}

@@ -30,10 +30,14 @@ async def healthz(pool: PoolDep) -> dict:
 
 
 @router.get("/readyz", operation_id="getReadiness", response_model=None, responses={200: {"model": Readiness}, **errors(503)})
-async def readyz(pool: PoolDep) -> dict:
-    """Ready once a render process has rendered (each one renders a warm-up scene first)."""
+async def readyz(pool: PoolDep, jobs: JobsDep) -> dict:
+    """Ready once a render process has rendered (each one renders a warm-up scene first), and
+    while the job runner runs: without it, queued jobs would wait forever."""
     if pool.rendered < 1:
         raise ShadeplayError("not_ready", "no render process has rendered yet", status=503, headers={"Retry-After": "1"})
+    if getattr(jobs, "runner_stopped", False):
+        raise ShadeplayError("jobs_runner_stopped", "the job runner has stopped: queued grading jobs would not run; "
+                                                    "restart the service (its log says why)", status=503)
     return {"status": "ready", "rendered": pool.rendered}
 
 

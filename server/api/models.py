@@ -214,11 +214,17 @@ class Scores(Answer):
 
 
 class GradedScene(Answer):
-    """One scene's grade: its scores and heatmap, or the error that stopped it."""
+    """One scene's grade: its scores and heatmap, or the error that stopped it; or, when the
+    service failed on it (its render process died on every retry), no grade at all."""
 
     index: int
-    passed: bool
-    reason: str | None = Field(description="why it failed (null when it passed)")
+    status: Literal["graded", "infrastructure_error"] = Field(
+        description="graded (passed or failed, the scene's own error included), or infrastructure_error: "
+                    "the service failed on it, which is no verdict on the scene (grade again)")
+    passed: bool | None = Field(description="null when the scene was not graded (infrastructure_error)")
+    attempts: int = Field(description="render processes its pair was tried on: 0 when the scene was refused before "
+                                      "rendering, more than 1 when one died and it was retried on a fresh one")
+    reason: str | None = Field(description="why it failed or was not graded (null when it passed)")
     flip: float | SkipJsonSchema[None] = absent()
     psnr: float | SkipJsonSchema[None] = absent()
     max_abs: int | SkipJsonSchema[None] = absent()
@@ -233,8 +239,12 @@ class GradeResult(Answer):
     metric: Metric
     threshold: float
     tolerance: int
-    score: float = Field(description="the share of scenes that passed, 0 to 1")
-    passed: bool = Field(description="every scene passed")
+    score: float = Field(description="the share of the graded scenes that passed, 0 to 1 (a scene the service "
+                                     "failed on counts neither way)")
+    passed: bool | None = Field(description="true: every scene passed; false: a graded scene failed; null: none "
+                                            "failed but some could not be graded")
+    graded: int = Field(description="scenes graded (status graded)")
+    not_graded: int = Field(description="scenes the service failed on (status infrastructure_error)")
     scenes: list[GradedScene]
 
 
@@ -266,18 +276,22 @@ class Comparison(Answer):
 
 class BatchEntry(Answer):
     index: int
-    status: int = Field(description="200, or the status the scene alone would have got")
+    status: int = Field(description="200, or the status the scene alone would have got; 503 infrastructure_error "
+                                    "when its render process died on every try (send it again)")
+    attempts: int = Field(description="render tries: 0 when the scene was not rendered (invalid, or past the "
+                                      "output limit), more than 1 when a render process died and it was retried")
     file: str | SkipJsonSchema[None] = absent("its PNG in the ZIP, NNN.png")
     etag: str | SkipJsonSchema[None] = absent()
     error: ErrorDetail | SkipJsonSchema[None] = absent()
 
 
 class BatchManifest(Answer):
-    """manifest.json, in the ZIP that POST /v1/render/batch answers."""
+    """manifest.json, the last member of the ZIP that POST /v1/render/batch streams."""
 
     count: int
     ok: int
-    failed: int
+    failed: int = Field(description="scenes that failed because of the scene (its status 4xx or 504)")
+    infrastructure_errors: int = Field(description="scenes not rendered because of the service (status 503): not the scene's failure")
     results: list[BatchEntry]
 
 

@@ -60,8 +60,9 @@ ERRORS = {
     422: "the request breaks the contract or a limit: invalid_json, validation_error (with loc and errors), "
          "invalid_upload, invalid_asset, or a shader that does not compile",
     502: "render_failed: a render process died or failed (it has been replaced)",
-    503: "not_ready (starting or stopping) or queue_full (every render process busy and the queue full); "
-         "Retry-After says when to retry",
+    503: "not_ready (starting or stopping) or queue_full (every render process busy and the queue full), busy "
+         "(every CPU worker busy and its queue full) or worker_lost (a CPU worker died); Retry-After says when to retry",
+    507: "insufficient_storage: the service's disk is below its free-space floor (SHADEPLAY_MIN_FREE_MB)",
     504: "request_timeout: no answer within the route's budget (SHADEPLAY_REQUEST_TIMEOUT_S, or "
          "SHADEPLAY_LONG_REQUEST_TIMEOUT_S for batches, grades and sweeps), or render_timeout "
          "(SHADEPLAY_RENDER_TIMEOUT_S)",
@@ -77,7 +78,7 @@ def errors(*statuses: int) -> dict[int, dict]:
     out: dict[int, dict] = {}
     for status in sorted(set(statuses)):
         out[status] = {"model": Error, "description": ERRORS[status]}
-        if status == 503:
+        if status in (503, 507):
             out[status]["headers"] = RETRY_AFTER
     return out
 

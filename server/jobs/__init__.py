@@ -45,9 +45,11 @@ class Jobs(Protocol):
     async def get(self, job_id: str) -> dict | None:
         """{"id", "kind", "status": queued|running|done|failed, "done", "total", "result"?, "error"?}."""
 
+    runner_stopped: bool  # run() ended: /readyz answers 503 jobs_runner_stopped
+
     async def run(self) -> None:
         """For the app's lifetime (cancelled at shutdown): run, or keep moving, the jobs this
-        web process is responsible for."""
+        web process is responsible for.  No exception ends it."""
 
     async def render_many(self, scenes: list[Scene]) -> list:
         """Validated scenes -> per scene a ``Rendered`` (png, etag) or the exception it failed with."""

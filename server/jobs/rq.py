@@ -237,14 +237,19 @@ class RqJobs:
     async def get(self, job_id: str) -> dict | None:
         return await self._io(self._status, job_id)
 
+    runner_stopped = False  # /readyz: the task below ended (it never should while the app runs)
+
     async def run(self) -> None:
         """Keep the queue moving: hand back the jobs of workers that died (see CLAIM_TTL_S)."""
-        while True:
-            try:
-                await self._io(hand_back_abandoned, self.conn)
-            except Exception:  # Redis away for a moment: try again next time
-                log.warning("could not look for abandoned jobs", exc_info=True)
-            await asyncio.sleep(REAP_S)
+        try:
+            while True:
+                try:
+                    await self._io(hand_back_abandoned, self.conn)
+                except Exception:  # Redis away for a moment: try again next time
+                    log.warning("could not look for abandoned jobs", exc_info=True)
+                await asyncio.sleep(REAP_S)
+        finally:
+            self.runner_stopped = True
 
     def _render_all(self, scenes: list[dict], deadline: float) -> list:
         timeout = int(self.settings.render_timeout_s) + 1

@@ -15,11 +15,17 @@ Several replicas on one host may share the file:
 
 Across hosts, use Redis (server/jobs/rq.py): SQLite's locking and flock are not to be
 trusted on network file systems.
+
+The runner survives any failure of its own (a full disk, a locked or broken database): it
+logs it, marks the job failed with a reason where it can, keeps a result it could not
+write and writes it later, and goes on; a new job is refused (507) below the free-space
+floor before it is written.  /readyz says so if the runner ever stops.
 """
 
 from __future__ import annotations
 
 import asyncio
+import contextlib
 import fcntl
 import json
 import logging
@@ -32,8 +38,9 @@ from concurrent.futures import ThreadPoolExecutor
 from functools import partial
 from pathlib import Path
 
-from server.errors import RenderFailed, ShadeplayError
-from server.quality.grading import grade
+from server.disk import require_free
+from server.errors import RenderFailed, ShadeplayError, public_message
+from server.quality.grading import NothingGraded, check_request, grade
 
 log = logging.getLogger("shadeplay.jobs")
 
@@ -54,6 +61,8 @@ CREATE TABLE IF NOT EXISTS jobs (
 """
 # How often a running service looks for jobs whose owner died.
 ADOPT_S = 2.0
+# After a failure of the runner's own (the store's writes), it tries again this much later.
+RETRY_S = 1.0
 
 
 class JobStore:
@@ -113,8 +122,10 @@ class JobStore:
         self._exec("UPDATE jobs SET done = ? WHERE id = ? AND owner = ?", (done, job_id, self.owner))
 
     def finish(self, job_id: str, result: dict) -> None:
+        # allow_nan=False: a result JSON cannot carry is refused here (ValueError), not stored
+        # to make every GET of the job a 500.
         self._exec("UPDATE jobs SET status = 'done', result = ?, done = total WHERE id = ? AND owner = ?",
-                   (json.dumps(result), job_id, self.owner))
+                   (json.dumps(result, allow_nan=False), job_id, self.owner))
 
     def fail(self, job_id: str, error: dict) -> None:
         self._exec("UPDATE jobs SET status = 'failed', error = ? WHERE id = ? AND owner = ?",
@@ -172,6 +183,9 @@ class SqliteJobs:
         self.store: JobStore | None = None
         self.service = None
         self._wakeup = asyncio.Event()
+        self._unwritten: dict[str, tuple] = {}  # job id -> (store method's name, payload) not yet written
+        self._progress_writes: set[asyncio.Task] = set()
+        self._runner_stopped = False
         # The store's calls, in order, off the event loop (a write may wait for another
         # replica's transaction).
         self._io_thread = ThreadPoolExecutor(max_workers=1, thread_name_prefix="shadeplay-jobs")
@@ -187,6 +201,9 @@ class SqliteJobs:
             log.warning("re-queued %d grading jobs a stop interrupted", requeued)
 
     async def create(self, kind: str, request: dict, total: int) -> str:
+        # Below the free-space floor a job is refused before it is written: its result
+        # could not be stored.
+        require_free(Path(self.settings.jobs_db).parent, self.settings.min_free_mb, "a new job")
         job_id = await self._io(self.store.create, kind, request, total)
         self._wakeup.set()
         return job_id
@@ -194,36 +211,109 @@ class SqliteJobs:
     async def get(self, job_id: str) -> dict | None:
         return await self._io(self.store.get, job_id)
 
+    @property
+    def runner_stopped(self) -> bool:
+        """The runner task ended (it never should while the app runs): /readyz says so."""
+        return self._runner_stopped
+
     async def run(self) -> None:
-        """One job at a time, forever (cancelled at shutdown); a dead replica's jobs adopted."""
-        store, settings = self.store, self.settings
-        adopted_at = time.monotonic()
-        while True:
-            if time.monotonic() - adopted_at > ADOPT_S:
-                adopted_at = time.monotonic()
-                if await self._io(store.requeue_interrupted):
-                    log.warning("took over grading jobs of a replica that is gone")
-            claimed = await self._io(store.claim_next)
-            if claimed is None:
+        """One job at a time, forever (cancelled at shutdown); a dead replica's jobs adopted.
+        No exception ends it: a failed step is logged and tried again RETRY_S later."""
+        self._runner_stopped = False
+        try:
+            adopted_at = time.monotonic()
+            while True:
+                try:
+                    await self._flush()
+                    if time.monotonic() - adopted_at > ADOPT_S:
+                        adopted_at = time.monotonic()
+                        if await self._io(self.store.requeue_interrupted):
+                            log.warning("took over grading jobs of a replica that is gone")
+                    claimed = await self._io(self.store.claim_next)
+                    if claimed is not None:
+                        await self._run_job(*claimed)
+                        continue
+                except asyncio.CancelledError:
+                    raise
+                except Exception:
+                    log.exception("the job runner's step failed; trying again in %g s", RETRY_S)
+                    await asyncio.sleep(RETRY_S)
+                    continue
                 self._wakeup.clear()
                 try:
-                    await asyncio.wait_for(self._wakeup.wait(), timeout=1.0)
+                    await asyncio.wait_for(self._wakeup.wait(), timeout=RETRY_S if self._unwritten else 1.0)
                 except asyncio.TimeoutError:
                     pass
-                continue
-            job_id, req = claimed
-            service = self.service
+        finally:
+            self._runner_stopped = True
+
+    async def _run_job(self, job_id: str, req: dict) -> None:
+        service = self.service
+        try:
+            # A stored request is checked again: one stored before a check existed (a
+            # threshold of 1e400) fails with that check's error instead of a result JSON
+            # cannot carry.
+            debug = req.pop("debug", None)
+            req = dict(check_request(req, self.settings.max_grade_scenes), debug=debug)
+            # Like a synchronous grade: each pair rendered and compared on a render process.
+            result = await grade(req, service, self.settings, self.assets,
+                                 progress=lambda n: self._progress(job_id, n), concurrency=service.processes)
+        except asyncio.CancelledError:
+            raise  # shutdown: the job stays "running" and is taken over once this store is closed
+        except ShadeplayError as exc:
+            await self._write("fail", job_id, exc.to_dict())
+            return
+        except NothingGraded as exc:
+            await self._write("fail", job_id, {"type": "infrastructure_error", "message": str(exc)})
+            return
+        except Exception:
+            log.exception("grading job %s failed", job_id)
+            await self._write("fail", job_id, {
+                "type": "internal_error", "message": "the grading job failed on an internal error; it has been logged"})
+            return
+        try:
+            json.dumps(result, allow_nan=False)
+        except ValueError:
+            log.error("grading job %s has a result JSON cannot carry", job_id)
+            await self._write("fail", job_id, {"type": "internal_error", "message": "the grade's result holds a "
+                                               "number JSON cannot carry; it has been logged"})
+            return
+        await self._write("finish", job_id, result)
+
+    def _progress(self, job_id: str, done: int) -> None:
+        """Progress is a courtesy: a write that fails (a full disk) does not stop the grade."""
+        async def write() -> None:
             try:
-                # Like a synchronous grade: each pair rendered and compared on a render process.
-                result = await grade(req, service, settings, self.assets,
-                                     progress=lambda n: self._io(store.progress, job_id, n), concurrency=service.processes)
-                await self._io(store.finish, job_id, result)
-            except asyncio.CancelledError:
-                raise  # shutdown: the job stays "running" and is taken over once this store is closed
-            except Exception:
-                log.exception("grading job %s failed", job_id)
-                await self._io(store.fail, job_id, {
-                    "type": "internal_error", "message": "the grading job failed on an internal error; it has been logged"})
+                await self._io(self.store.progress, job_id, done)
+            except Exception as exc:
+                log.warning("could not record job %s's progress: %s", job_id, exc)
+
+        task = asyncio.get_running_loop().create_task(write())
+        self._progress_writes.add(task)
+        task.add_done_callback(self._progress_writes.discard)
+
+    async def _write(self, kind: str, job_id: str, payload: dict) -> None:
+        """A job's outcome ("finish" or "fail") into the store; one that cannot be written now
+        (a full disk) is kept and written later (_flush), so that no result is lost."""
+        try:
+            await self._io(getattr(self.store, kind), job_id, payload)
+        except Exception as exc:
+            log.error("could not write job %s's outcome (%s); keeping it to write again in %g s", job_id, exc, RETRY_S)
+            self._unwritten[job_id] = (kind, payload)
+            # A short write may still pass: the job says why its result is late.
+            if kind == "finish":
+                with contextlib.suppress(Exception):
+                    reason = public_message(str(exc), "the job store refused the write")
+                    await self._io(self.store.fail, job_id, {
+                        "type": "storage_error",
+                        "message": f"the grade's result could not be stored ({reason}); it is kept and stored again "
+                                   "when the service's disk allows"})
+
+    async def _flush(self) -> None:
+        for job_id, (kind, payload) in list(self._unwritten.items()):
+            await self._io(getattr(self.store, kind), job_id, payload)  # raises while the store still refuses: run() retries
+            del self._unwritten[job_id]
+            log.info("wrote job %s's outcome after an earlier failure", job_id)
 
     async def render_many(self, scenes: list) -> list:
         # As many at a time as there are render processes: a batch shares the queue fairly.

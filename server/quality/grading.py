@@ -7,12 +7,18 @@ reference (fields laid over each scene — a built-in variant such as
 threshold.  Every scene gets all metrics, pass/fail on the chosen one, a heatmap and, when
 it fails, a reason.  Nothing in a result depends on time or order, so a re-run gives the
 same bytes.
+
+A scene whose render process died (on every retry the pool makes) is not graded: it is
+``"status": "infrastructure_error"`` with ``passed`` null, and the score counts the graded
+scenes only.  A grade with no graded scene is no grade (:class:`NothingGraded`).
 """
 
 from __future__ import annotations
 
 import asyncio
 import copy
+import math
+import sys
 from typing import Any, Awaitable, Callable, Protocol
 
 import numpy as np
@@ -45,6 +51,20 @@ def tolerance_of(body: dict) -> int:
     return tolerance
 
 
+def finite_number(value: Any, loc: list) -> float:
+    """A JSON number that is finite as a float: 1e400 parses as inf and 10**400 has no float,
+    and either would make an answer JSON cannot carry (once a 500)."""
+    if isinstance(value, bool) or not isinstance(value, (int, float)):
+        raise invalid(loc, "a number")
+    try:
+        number = float(value)
+    except OverflowError:
+        number = math.inf
+    if not math.isfinite(number):
+        raise invalid(loc, f"a finite number, within ±{sys.float_info.max:.4g} (a float's range)")
+    return number
+
+
 def check_request(body: Any, max_scenes: int = MAX_SCENES) -> dict:
     """The request's envelope (each scene is validated when it is graded)."""
     if not isinstance(body, dict):
@@ -64,10 +84,11 @@ def check_request(body: Any, max_scenes: int = MAX_SCENES) -> dict:
     metric = body.get("metric", "flip")
     if metric not in METRICS:
         raise invalid(["metric"], f"one of {', '.join(METRICS)}")
-    threshold = body.get("threshold", DEFAULT_THRESHOLDS[metric])
-    if isinstance(threshold, bool) or not isinstance(threshold, (int, float)) or threshold != threshold:
-        raise invalid(["threshold"], "a number")
+    threshold = finite_number(body.get("threshold", DEFAULT_THRESHOLDS[metric]), ["threshold"])
     tolerance = tolerance_of(body)
+    run_async = body.get("async", False)
+    if not isinstance(run_async, bool):
+        raise invalid(["async"], "true (answer 202 with a job to poll) or false")
     ref = body["reference"]
     if "images" in ref and (not isinstance(ref["images"], list) or len(ref["images"]) != len(scenes)):
         raise invalid(["reference", "images"], "one reference image id per scene")
@@ -78,7 +99,7 @@ def check_request(body: Any, max_scenes: int = MAX_SCENES) -> dict:
         if image_id and not isinstance(image_id, str):
             raise invalid(["reference", "images", i], "an uploaded image asset's id (a string)")
     return {"submission": body["submission"], "reference": ref, "scenes": scenes, "metric": metric,
-            "threshold": float(threshold), "tolerance": tolerance, "async": bool(body.get("async", False))}
+            "threshold": threshold, "tolerance": tolerance, "async": run_async}
 
 
 RenderFn = Callable[[Any], Awaitable[bytes]]
@@ -122,9 +143,20 @@ def grade_pair(render_pixels: Callable[[Any], np.ndarray], assets, pair: dict) -
     return evaluate_pair(reference, None if sub is None else (lambda: render_pixels(sub)), pair)
 
 
-def _failed(exc: RenderFailed) -> dict:
+class NothingGraded(RenderFailed):
+    """No scene of a grade could be graded: every pair's render process failed (a crash is
+    the service's, never a grade of 0).  502 for a synchronous grade, a failed job else."""
+
+
+def _not_graded(exc: RenderFailed) -> dict:
+    """A pair whose render process died (on every retry): no grade, the service's error.  A
+    render_timeout is no such thing: it is the scene's own cost, graded as a failed scene."""
+    attempts = getattr(exc, "attempts", 1)
     msg = public_message(str(exc), "the render process failed; see the service log")
-    return {"passed": False, "error": {"type": "render_failed", "message": msg}, "reason": msg}
+    return {"status": "infrastructure_error", "passed": None, "attempts": attempts,
+            "error": {"type": "render_failed", "message": msg},
+            "reason": f"not graded: the service failed on {attempts} attempt{'s' * (attempts != 1)} ({msg}); "
+                      "this is no verdict on the scene: grade again"}
 
 
 async def grade(
@@ -137,6 +169,7 @@ async def grade(
     its reference is rendered once."""
     metric, threshold, tolerance = request["metric"], request["threshold"], request["tolerance"]
     ref_spec = request["reference"]
+    crash_scenes = set((request.get("debug") or {}).get("crash_scenes") or ())
     pairs: dict[tuple, dict] = {}  # pair key -> the pair, graded once
     entries: list[dict | tuple] = []  # per scene: its finished entry, or its pair's key
 
@@ -150,18 +183,22 @@ async def grade(
                 ref_scene = parse_scene(overlay(base, ref_spec), settings, prefix=("scenes", index), assets=assets)
                 reference, ref_key = {"scene": ref_scene}, ("scene", scene_hash(ref_scene))
         except ShadeplayError as exc:
-            entries.append({"index": index, "passed": False, "error": exc.to_dict(),
+            entries.append({"index": index, "status": "graded", "passed": False, "attempts": 0, "error": exc.to_dict(),
                             "reason": f"the reference could not be rendered: {exc.message}"})
             continue
         try:
             sub_scene = parse_scene(overlay(base, request["submission"]), settings, prefix=("scenes", index), assets=assets)
         except ShadeplayError as exc:
-            entries.append({"index": index, "passed": False, "error": exc.to_dict(), "reason": exc.message})
+            entries.append({"index": index, "status": "graded", "passed": False, "attempts": 0, "error": exc.to_dict(),
+                            "reason": exc.message})
             continue
         sub_key = ("scene", scene_hash(sub_scene))
         key = (ref_key, sub_key)
         pairs.setdefault(key, {"reference": reference, "submission": None if sub_key == ref_key else sub_scene,
                                "metric": metric, "threshold": threshold, "tolerance": tolerance})
+        if index in crash_scenes:
+            # Test hook (SHADEPLAY_TEST_HOOKS only): the render process grading it is killed.
+            pairs[key]["debug"] = {"crash": True}
         entries.append(key)
 
     async def local(pair: dict) -> dict:
@@ -199,13 +236,16 @@ async def grade(
         async with gate:  # as many pairs at once as there are render processes
             try:
                 if hasattr(render, "grade_pair"):
-                    result = await render.grade_pair(pairs[key])
+                    result = dict(await render.grade_pair(pairs[key]))
                 else:
                     result = await local(pairs[key])
-            except ShadeplayError as exc:  # the pool's: a timeout, a full queue
-                result = {"passed": False, "error": exc.to_dict(), "reason": exc.message}
-            except RenderFailed as exc:
-                result = _failed(exc)
+                attempts = result.pop("attempts", 1)  # the pool's: processes the pair was tried on
+                result = {"status": "graded", **result, "attempts": attempts}
+            except ShadeplayError as exc:  # the pool's: a timeout (the scene's cost), a full queue
+                result = {"status": "graded", "passed": False, "attempts": getattr(exc, "attempts", 1),
+                          "error": exc.to_dict(), "reason": exc.message}
+            except RenderFailed as exc:  # the render process died, on every retry
+                result = _not_graded(exc)
         finished += weight[key]
         if progress is not None:
             progress(finished)
@@ -214,12 +254,23 @@ async def grade(
     keys = list(pairs)
     graded = dict(zip(keys, await asyncio.gather(*(gated(k) for k in keys))))
     results = [e if isinstance(e, dict) else {"index": i, **copy.deepcopy(graded[e])} for i, e in enumerate(entries)]
-    passed = sum(r["passed"] for r in results)
+    scored = [r for r in results if r["status"] == "graded"]
+    not_graded = len(results) - len(scored)
+    if not scored:
+        first = results[0]["error"]["message"]
+        raise NothingGraded(f"no scene could be graded: the render processes failed on all {len(results)} "
+                            f"({first}); this is no verdict on the submission: grade again")
+    passed = sum(r["passed"] for r in scored)
     return {
         "metric": metric,
         "threshold": threshold,
         "tolerance": tolerance,
-        "score": passed / len(results),
-        "passed": passed == len(results),
+        # Over the graded scenes only: a scene the service failed on counts neither way.
+        "score": passed / len(scored),
+        # True: every scene passed; false: a graded scene failed; null: none failed, but
+        # some could not be graded.
+        "passed": True if passed == len(results) else (False if passed < len(scored) else None),
+        "graded": len(scored),
+        "not_graded": not_graded,
         "scenes": results,
     }

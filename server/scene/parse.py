@@ -2,7 +2,8 @@
 
 Python's ``json`` module accepts ``NaN`` and ``Infinity`` (not JSON) by default.  They are
 let through to pydantic as floats here, so that the rejection carries the field's ``loc``;
-the models have ``allow_inf_nan=False``.
+the models have ``allow_inf_nan=False``.  An integer of more digits than Python converts
+(``sys.get_int_max_str_digits()``, 4300) is refused while parsing, saying where it is.
 """
 
 from __future__ import annotations
@@ -10,6 +11,8 @@ from __future__ import annotations
 import hashlib
 import json
 import math
+import re
+import sys
 from typing import Any
 
 from pydantic import ValidationError
@@ -68,10 +71,43 @@ def validation_error(exc: ValidationError, prefix: tuple = ()) -> ShadeplayError
     )
 
 
+# A JSON string or a number, to find a number by its position (strings skipped whole).
+_TOKEN = re.compile(r'"(?:[^"\\]|\\.)*"|-?[0-9]+(?:\.[0-9]+)?(?:[eE][-+]?[0-9]+)?', re.DOTALL)
+
+
+class _LongInteger(Exception):
+    pass
+
+
+def _parse_int(text: str) -> int:
+    limit = sys.get_int_max_str_digits()
+    if len(text) > limit and len(text.lstrip("-")) > limit:
+        raise _LongInteger(text)
+    return int(text)
+
+
+def _long_integer(raw: bytes | str, limit: int) -> ShadeplayError:
+    text = raw.decode("utf-8", "replace") if isinstance(raw, (bytes, bytearray)) else raw
+    where = ""
+    for m in _TOKEN.finditer(text):
+        token = m.group()
+        if token[0] != '"' and token.lstrip("-").isdigit() and len(token.lstrip("-")) > limit:
+            line = text.count("\n", 0, m.start()) + 1
+            where = f" at line {line} column {m.start() - (text.rfind(chr(10), 0, m.start()) + 1) + 1}"
+            break
+    return ShadeplayError(
+        "invalid_json", f"the body's JSON has an integer of more than {limit} digits{where}: over the limit of "
+                        f"{limit} digits (Python's integer-string conversion limit); no field takes a number near that size")
+
+
 def loads(raw: bytes | str) -> Any:
     """Parse JSON; a syntax error is the client's and gets a 422 saying where."""
     try:
-        return json.loads(raw, parse_constant=float)
+        # parse_int: Python's own int() refuses (ValueError) past its digit limit, which
+        # surfaced as a 500.
+        return json.loads(raw, parse_constant=float, parse_int=_parse_int)
+    except _LongInteger:
+        raise _long_integer(raw, sys.get_int_max_str_digits()) from None
     except json.JSONDecodeError as exc:
         raise ShadeplayError(
             "invalid_json", f"the body is not valid JSON: {exc.msg} at line {exc.lineno} column {exc.colno}"

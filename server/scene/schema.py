@@ -21,7 +21,10 @@ from pydantic import (
     BaseModel,
     ConfigDict,
     Field,
+    TypeAdapter,
+    ValidationError,
     ValidationInfo,
+    WrapValidator,
     field_validator,
     model_validator,
 )
@@ -460,11 +463,52 @@ MAX_CUSTOM_UNIFORMS = 64
 # fields (``lights[0].position``).
 _UNIFORM_NAME = r"^[A-Za-z_][A-Za-z0-9_]{0,63}(\[[0-9]{1,3}\])?(\.[A-Za-z_][A-Za-z0-9_]{0,63}(\[[0-9]{1,3}\])?)*$"
 UniformName = Annotated[str, Field(pattern=_UNIFORM_NAME, max_length=200)]
+UNIFORM_SHAPES = "a number, a vector of 2 to 4 numbers, or a matrix of 2 to 4 rows of 2 to 4 numbers each (all rows the same length)"
+_FINITE = TypeAdapter(FiniteFloat)
+
+
+def _uniform_number(v: object, where: str) -> float:
+    try:
+        return _FINITE.validate_python(v)
+    except ValidationError as exc:
+        msg = exc.errors(include_url=False)[0]["msg"].removeprefix("Value error, ")
+        raise ValueError(f"{where}{msg}") from None
+
+
+def _uniform_value(v: object, handler) -> object:
+    """The shape checked here, in words: pydantic's union would answer with its members'
+    internal names, and let a ragged matrix through to the renderer (once a 502)."""
+    if not isinstance(v, list):
+        kind = {bool: "true or false", str: "a string", dict: "an object", type(None): "null"}.get(type(v))
+        if kind:
+            raise ValueError(f"{kind} is not a uniform value: give {UNIFORM_SHAPES}")
+        _uniform_number(v, "")
+    elif not 2 <= len(v) <= 4:
+        raise ValueError(f"a list of {len(v)} is neither a vector nor a matrix: give {UNIFORM_SHAPES}")
+    elif all(not isinstance(x, list) for x in v):
+        for i, x in enumerate(v):
+            _uniform_number(x, f"entry {i}: ")
+    elif all(isinstance(x, list) for x in v):
+        for i, row in enumerate(v):
+            if not 2 <= len(row) <= 4:
+                raise ValueError(f"row {i} has {len(row)} number{'s' * (len(row) != 1)}: give {UNIFORM_SHAPES}")
+            if len(row) != len(v[0]):
+                raise ValueError(f"row {i} has {len(row)} numbers and row 0 has {len(v[0])}: a matrix's rows are all the same length")
+            for j, x in enumerate(row):
+                _uniform_number(x, f"row {i}, column {j}: ")
+    else:
+        raise ValueError(f"numbers and lists mixed: give {UNIFORM_SHAPES}")
+    return handler(v)
+
+
 # A number, a vector (2–4) or a matrix (2×2 to 4×4, given as rows, as numpy writes it).
-UniformValue = Union[
-    FiniteFloat,
-    Annotated[list[FiniteFloat], Field(min_length=2, max_length=4)],
-    Annotated[list[Annotated[list[FiniteFloat], Field(min_length=2, max_length=4)]], Field(min_length=2, max_length=4)],
+UniformValue = Annotated[
+    Union[
+        FiniteFloat,
+        Annotated[list[FiniteFloat], Field(min_length=2, max_length=4)],
+        Annotated[list[Annotated[list[FiniteFloat], Field(min_length=2, max_length=4)]], Field(min_length=2, max_length=4)],
+    ],
+    WrapValidator(_uniform_value),
 ]
 
 

@@ -203,3 +203,56 @@ def test_the_documented_folder_script_writes_a_csv(tmp_path):
     rows = {r["student"]: r for r in csv.DictReader((tmp_path / "grades.csv").open())}
     assert rows["alice"]["passed"] == "True" and rows["alice"]["score"] == "1.000"
     assert rows["bob"]["passed"] == "False" and "scene 3" in rows["bob"]["reasons"]
+
+
+def test_compare_runs_its_metrics_off_the_web_process(tmp_path):
+    """/v1/compare's renders and metrics run on a render process (a graded pair): the web
+    process holds only the answer.  Once FLIP ran on a web thread holding the GIL: 19–22 s
+    without an answer to anything at 4096², and the web process at 3.5–4.8 GB.  The issue's
+    own figure: /livez answers within 1 s throughout."""
+    import threading
+    import time
+
+    from tests.live import LiveServer
+
+    # A render timeout that a loaded machine's FLIP at 1024² stays within (one thread: the
+    # render processes run FLIP single-threaded, server/worker/process.py).
+    server = LiveServer(workers=1, data_dir=tmp_path, render_timeout_s="90")
+    try:
+        pid = server.process.pid
+
+        def peak_rss_mb() -> float:
+            with open(f"/proc/{pid}/status") as f:
+                return int(next(line for line in f if line.startswith("VmHWM")).split()[1]) / 1024
+
+        before = peak_rss_mb()
+        a = {"width": 1024, "height": 1024, "msaa": 0}
+        answer = {}
+        t = threading.Thread(target=lambda: answer.update(r=server.client.post(
+            "/v1/compare", json={"a": a, "b": dict(a, lighting="phong")}, timeout=300)))
+        t0 = time.monotonic()
+        t.start()
+        worst = 0.0
+        while t.is_alive():
+            s = time.monotonic()
+            assert server.client.get("/livez").status_code == 200
+            worst = max(worst, time.monotonic() - s)
+        took = time.monotonic() - t0
+        r = answer["r"]
+        assert r.status_code == 200, r.text[:300]
+        assert r.json()["scores"]["flip"] > 0 and r.json()["heatmap"].startswith("data:image/png;base64,")
+        grown = peak_rss_mb() - before
+        print(f"compare 1024²: {took:.1f} s; /livez worst {worst * 1e3:.0f} ms; web peak RSS grew {grown:.0f} MB")
+        assert worst < 1.0
+        # Two decoded 1024² images alone are 6 MB, FLIP's float buffers ten times that.
+        assert grown < 64, grown
+    finally:
+        server.stop()
+
+
+def test_a_compare_past_the_render_timeout_is_refused_up_front(api):
+    """4096² once stalled the web process 19–22 s; as a pair it is admitted by its cost."""
+    a = {"width": 4096, "height": 4096, "msaa": 0}
+    r = api.post("/v1/compare", json={"a": a, "b": dict(a, lighting="phong")})
+    assert r.status_code == 422, r.text[:300]
+    assert r.json()["loc"][0] == "a" and "SHADEPLAY_RENDER_TIMEOUT_S" in r.json()["message"]

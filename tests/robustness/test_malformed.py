@@ -112,3 +112,37 @@ def test_a_100_mb_body_is_refused_without_reading_it_all(env):
     declared = client.post("/v1/render", content=b"x", headers={"Content-Type": "application/json", "Content-Length": str(100 * 1024 * 1024)})
     assert declared.status_code == 413
     assert client.post("/v1/render", json={"width": 8, "height": 8}).status_code == 200  # still serving
+
+
+# The classes of input that once got a 5xx (docs/security.md): each a 4xx, and an async
+# grade among them stores no job.
+LONG = "1" * 4301
+HUGE = {"width": 4096, "height": 4096, "msaa": 2, "quality": {"supersample": 2, "precision": "rgba32f"}}
+
+
+@pytest.mark.parametrize("path, body", [
+    pytest.param("/v1/render", '{"width": %s}' % LONG, id="long-integer"),
+    pytest.param("/v1/grade", '{"submission": {}, "reference": {}, "async": true, "threshold": %s}' % LONG,
+                 id="long-integer-threshold"),
+    pytest.param("/v1/grade", '{"submission": {}, "reference": {}, "async": true, "threshold": 1e400}', id="threshold-1e400"),
+    pytest.param("/v1/grade", '{"submission": {}, "reference": {}, "async": true, "threshold": -Infinity}',
+                 id="threshold-minus-infinity"),
+    pytest.param("/v1/render", json.dumps({"shader": {"fragment": "void main() {}", "uniforms": {"u_m": [[1, 0], [0, 1, 0]]}}}),
+                 id="ragged-uniform"),
+    pytest.param("/v1/render", json.dumps(HUGE), id="4096-msaa2-ss2-rgba32f"),
+])
+def test_the_classes_that_once_got_a_5xx_are_4xx_and_store_nothing(env, path, body):
+    client, _ = env
+    db = client.app.state.settings.jobs_db
+    before = sqlite_jobs(db)
+    r = client.post(path, content=body.encode(), headers={"Content-Type": "application/json"})
+    assert 400 <= r.status_code < 500, (r.status_code, r.text[:300])
+    assert r.json()["message"] and "loc" in r.json() or r.json()["type"] == "invalid_json"
+    assert sqlite_jobs(db) == before
+
+
+def sqlite_jobs(db: str) -> int:
+    import sqlite3
+
+    with sqlite3.connect(db) as conn:
+        return conn.execute("SELECT count(*) FROM jobs").fetchone()[0]

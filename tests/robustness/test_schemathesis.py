@@ -3,6 +3,7 @@ no 5xx, and every response conforms to its documented schema.  Fixed example bud
 
 from __future__ import annotations
 
+import json
 import os
 import tempfile
 
@@ -87,3 +88,42 @@ def test_no_server_errors_and_documented_responses(case, client):
 @settings(max_examples=EXAMPLES, deadline=None, suppress_health_check=list(HealthCheck), derandomize=True)
 def test_grading_operations(case, heavy_client):
     _check(case, heavy_client)
+
+
+# The classes of input that once got a 5xx (docs/security.md, "Input that used to get a
+# 5xx"), sent raw to every JSON operation and held to the same two checks: generated
+# requests did not find them (no generator writes a 4,301-digit integer, 1e400 or a ragged
+# matrix of the right sizes).
+LONG = "1" * 4301
+_FRAG = "#version 330\nuniform mat2 u_m;\nout vec4 c;\nvoid main() { c = vec4(u_m[0][0]); }\n"
+RAGGED = json.dumps({"width": 8, "height": 8, "shader": {"fragment": _FRAG, "uniforms": {"u_m": [[1, 0], [0, 1, 0]]}}})
+STRING = json.dumps({"width": 8, "height": 8, "shader": {"fragment": _FRAG, "uniforms": {"u_m": "identity"}}})
+# 4096² × supersample 2 × MSAA 2 in rgba32f: past a render process's memory (the GPU part
+# of the issue refuses it up front).
+HUGE = json.dumps({"width": 4096, "height": 4096, "msaa": 2, "quality": {"supersample": 2, "precision": "rgba32f"}})
+CLASSES = {
+    "/v1/render": ['{"width": %s}' % LONG, RAGGED, STRING, HUGE],
+    "/v1/shader": ['{"width": %s}' % LONG, RAGGED],
+    "/v1/render/batch": ['{"scenes": [{"width": %s}]}' % LONG, '{"scenes": [%s]}' % RAGGED],
+    "/v1/grade": ['{"submission": {}, "reference": {}, "threshold": %s}' % LONG,
+                  '{"submission": {}, "reference": {}, "threshold": 1e400}',
+                  '{"submission": {}, "reference": {}, "threshold": 1e400, "async": true}',
+                  '{"submission": {}, "reference": {}, "threshold": %s}' % ("1" + "0" * 400),
+                  '{"submission": {"shader": %s}, "reference": {}}' % json.dumps(json.loads(RAGGED)["shader"])],
+    "/v1/compare": ['{"a": {}, "b": {}, "tolerance": %s}' % LONG, '{"a": {}, "b": {}, "tolerance": 1e400}',
+                    '{"a": %s, "b": {"width": 8, "height": 8}}' % RAGGED],
+    "/v1/bake": ['{"scene": {}, "size": %s}' % LONG, '{"scene": {}, "size": 1e400}'],
+    "/v1/tradeoff": ['{"scene": {}, "repeats": %s}' % LONG, '{"scene": {}, "repeats": 1e400}'],
+}
+
+
+@pytest.mark.parametrize("path, body", [(p, b) for p, bodies in CLASSES.items() for b in bodies],
+                         ids=[f"{p}-{i}" for p, bodies in CLASSES.items() for i in range(len(bodies))])
+def test_the_classes_that_once_got_a_5xx(client, path, body):
+    case = schema[path]["POST"].Case(body={})
+    response = client.post(path, content=body.encode(), headers={"Content-Type": "application/json"})
+    # 4xx; or 200 where the request holds scenes that fail alone (a batch's manifest, a
+    # grade's scene), the scene's error in the answer.
+    ok = 400 <= response.status_code < 500 or (path in ("/v1/render/batch", "/v1/grade") and response.status_code == 200)
+    assert ok, (response.status_code, response.text[:300])
+    case.validate_response(response, checks=[not_a_server_error, response_schema_conformance])

@@ -24,6 +24,7 @@ NAMES = ["u_eye", "u_model", "u_material", "lightPos", "viewPos", "material", "l
          "u_color", "u_lightColor", "modelMatrix", "normalMatrix", "u_point", "pointLights", "FragPos", "Normal",
          "v_normal", "v_position", "aPos", "a_position", "position", "VertexPosition", "MVP", "cameraPosition"]
 KINDS = {"shader_compile_error", "shader_interface_error", "validation_error"}
+RAGGED_FRAGMENT = "#version 330\nuniform mat2 u_m;\nout vec4 c;\nvoid main() { c = vec4(u_m[0][0]); }\n"
 
 
 @pytest.fixture(scope="module")
@@ -67,13 +68,18 @@ def mutated(draw):
 # The issue's own cases: a uniform of another type than the interface's (once a 502).
 @example(shader=INTERFACE_MISTAKES["learnopengl/light_color_vec4"][0]["shader"])
 @example(shader=INTERFACE_MISTAKES["glsl_cookbook/position_vec3"][0]["shader"])
+# A ragged matrix among the shader's own uniforms (once a 502), and a string there (once
+# answered with the validator's internal names).
+@example(shader={"fragment": RAGGED_FRAGMENT, "uniforms": {"u_m": [[1, 0], [0, 1, 0]]}})
+@example(shader={"fragment": RAGGED_FRAGMENT, "uniforms": {"u_m": [[1, 0, 0], [0, 1], [0, 0, 1]]}})
+@example(shader={"fragment": RAGGED_FRAGMENT, "uniforms": {"u_m": "identity"}})
 def test_no_shader_gets_a_5xx(client, shader):
     r = client.post("/v1/render", json={"width": 16, "height": 16, "msaa": 0, "shader": shader})
     assert r.status_code in (200, 422), (r.status_code, r.text[:500])
     if r.status_code == 422:
         body = r.json()
         assert body["type"] in KINDS, body
-        assert body["message"] and "Traceback" not in body["message"]
+        assert body["message"] and "Traceback" not in body["message"] and "function-after" not in body["message"]
 
 
 def test_the_service_still_serves_after_the_fuzz(client):

@@ -69,3 +69,61 @@ def test_a_reference_image_id_that_is_no_string_is_refused_by_field(reference, l
     with pytest.raises(ShadeplayError) as e:
         check_request({"submission": {}, "reference": reference, "scenes": scenes})
     assert e.value.status == 422 and e.value.loc == loc and "a string" in str(e.value)
+
+
+class Failing(Counting):
+    """A render function whose renders of some lighting models fail as the pool fails them:
+    RenderFailed (the process died, ``attempts`` tries) or render_timeout (the scene's cost)."""
+
+    def __init__(self, crash=(), timeout=()):
+        super().__init__()
+        self.crash, self.timeout = set(crash), set(timeout)
+
+    async def __call__(self, scene) -> bytes:
+        from server.errors import RenderFailed, ShadeplayError
+
+        if scene.lighting in self.crash:
+            exc = RenderFailed("the render process died while rendering; it has been replaced")
+            exc.attempts = 3
+            raise exc
+        if scene.lighting in self.timeout:
+            raise ShadeplayError("render_timeout", "the render took longer than the limit of 10 s", status=504)
+        return await super().__call__(scene)
+
+
+SCENES = [{"width": 8, "height": 8, "lighting": name} for name in ("blinn_phong", "phong", "lambert", "ggx")]
+
+
+def test_a_crashed_pair_is_not_graded_and_the_score_is_over_the_graded():
+    out = run({"submission": {}, "reference": {}, "scenes": SCENES}, Failing(crash={"phong"}, timeout={"lambert"}))
+    by = {s["index"]: s for s in out["scenes"]}
+    assert by[1]["status"] == "infrastructure_error" and by[1]["passed"] is None and by[1]["attempts"] == 3
+    assert by[1]["error"]["type"] == "render_failed" and "flip" not in by[1]
+    # A timeout is the scene's own cost: graded, failed.
+    assert by[2]["status"] == "graded" and by[2]["passed"] is False and by[2]["error"]["type"] == "render_timeout"
+    assert by[0]["passed"] is True and by[0]["attempts"] == 1
+    assert out["graded"] == 3 and out["not_graded"] == 1
+    assert out["score"] == 2 / 3 and out["passed"] is False
+
+
+def test_passed_is_null_when_every_graded_scene_passed_but_one_was_not_graded():
+    out = run({"submission": {}, "reference": {}, "scenes": SCENES[:2]}, Failing(crash={"phong"}))
+    assert out["score"] == 1.0 and out["passed"] is None and out["not_graded"] == 1
+
+
+def test_a_grade_with_no_graded_scene_raises_instead_of_scoring_0():
+    from server.quality.grading import NothingGraded
+
+    with pytest.raises(NothingGraded) as e:
+        run({"submission": {}, "reference": {}, "scenes": SCENES[:2]}, Failing(crash={"blinn_phong", "phong"}))
+    assert "no scene could be graded" in str(e.value)
+
+
+@pytest.mark.parametrize("value", [float("inf"), float("-inf"), float("nan"), 10**400, True, "0.1", None])
+def test_a_threshold_is_a_finite_number(value):
+    from server.errors import ShadeplayError
+
+    with pytest.raises(ShadeplayError) as e:
+        check_request({"submission": {}, "reference": {}, "threshold": value})
+    assert e.value.loc == ["threshold"]
+    assert check_request({"submission": {}, "reference": {}, "threshold": 10**300})["threshold"] == 1e300
