@@ -12,6 +12,7 @@ import time
 
 from fastapi import APIRouter, Request, Response
 
+from server.admission import admit_scene, speed_of
 from server.api.body import read_json
 from server.api.deps import AssetsDep, RenderDep, SettingsDep
 from server.api.openapi import BODY, RENDERS, SCENE_REF, binary, body, errors, header
@@ -151,6 +152,8 @@ async def render(request: Request, renderer: RenderDep, settings: SettingsDep, a
     if etag_matches(request.headers.get("if-none-match"), etag):
         timings["total"] = (time.perf_counter() - t0) * 1e3
         return Response(status_code=304, headers={"ETag": etag, "Server-Timing": server_timing(timings), **vary})
+    # Refused before it is queued when it could not finish within the render timeout here.
+    admit_scene(scene, settings, speed_of(request), assets=assets)
     out = await renderer.render(scene, test_hooks(request, settings), etag=etag, fmt=fmt)
     timings.update(out.timings_ms)
     timings["total"] = (time.perf_counter() - t0) * 1e3

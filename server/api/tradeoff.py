@@ -4,6 +4,7 @@ from __future__ import annotations
 
 from fastapi import APIRouter, Request
 
+from server.admission import Speed, admit_tradeoff
 from server.api.body import read_json
 from server.api.deps import AssetsDep, PoolDep, SettingsDep
 from server.api.models import TradeoffResult
@@ -19,5 +20,8 @@ router = APIRouter(tags=["quality"])
              responses={200: {"model": TradeoffResult}, **errors(*BODY, *RENDERS)})
 async def tradeoff(request: Request, pool: PoolDep, settings: SettingsDep, assets: AssetsDep) -> dict:
     data = await read_json(request, settings.max_body_bytes)
-    plan = check_request(data, lambda d, prefix=(): parse_scene(d, settings, prefix=prefix, assets=assets))
+    parse = lambda d, prefix=(): parse_scene(d, settings, prefix=prefix, assets=assets)
+    plan = check_request(data, parse)
+    # The whole sweep runs on one render process within SHADEPLAY_TRADEOFF_TIMEOUT_S.
+    admit_tradeoff(plan, parse, settings, Speed.of(pool), assets)
     return await pool.tradeoff(plan, settings.tradeoff_timeout_s)
