@@ -234,7 +234,10 @@ def test_topology_survives_a_killed_replica_and_worker(topology):
     assert failed == on_victim, [(c.kind, c.status, c.error, upstream.get(c.rid)) for c in failed if c not in on_victim]
     assert on_victim, "no request was in flight on the killed replica: the kill showed nothing"
     for c in on_victim:
-        assert c.status in (502, 503) and c.json_body and c.body_type in ("bad_gateway", "not_ready"), c
+        # A batch's ZIP is streamed as its scenes finish: one whose answer had begun ends cut
+        # short (the client sees the chunked body end early), the rest are nginx's JSON 502.
+        streamed = c.kind == "batch" and c.status is None and "incomplete chunked read" in (c.error or "")
+        assert streamed or (c.status in (502, 503) and c.json_body and c.body_type in ("bad_gateway", "not_ready")), c
         assert c.t1 - killed_at < 5, f"answered {c.t1 - killed_at:.1f} s after the kill"
     # 2. nginx stopped sending to the dead replica: requests begun after the kill all
     #    succeeded, and the dead replica was tried at most once per fail_timeout.
@@ -274,7 +277,7 @@ def test_topology_survives_a_killed_replica_and_worker(topology):
         "requests": len(calls),
         "by kind": {k: sum(c.kind == k for c in calls) for k in ("render", "slow render", "batch", "grade", "poll")},
         "failed": len(failed),
-        "failed statuses": sorted({(c.status, c.body_type) for c in failed}),
+        "failed statuses": sorted({(c.status, c.body_type or c.error) for c in failed}, key=str),
         "in flight at the kill": len(in_flight_at_kill),
         "failed answered within (s)": round(max(c.t1 - killed_at for c in on_victim), 3),
         "begun after the kill": len(after),
@@ -310,6 +313,11 @@ def test_nginx_waits_longer_than_every_route_budget():
     # Body limits: exactly the service's.
     assert re.search(r"^    client_max_body_size 1m;", text, re.M) and s.max_body_bytes == 1024 * 1024
     assert re.search(r"location = /v1/assets \{\s*client_max_body_size 32m;", text) and s.max_upload_bytes == 32 * 1024 * 1024
+    # Slow clients: nginx gives a request head the service's own time, and drops an idle
+    # connection to a replica before the replica does (so it never reuses a closing one).
+    assert float(re.search(r"^    client_header_timeout (\d+)s;", text, re.M).group(1)) == s.header_timeout_s
+    upstream = re.search(r"upstream shadeplay \{(.*?)\}", text, re.S).group(1)
+    assert float(re.search(r"keepalive_timeout (\d+)s;", upstream).group(1)) < s.keep_alive_s
 
 
 def test_the_service_answers_within_its_budget(tmp_path):
@@ -348,3 +356,164 @@ def test_the_service_answers_within_its_budget(tmp_path):
         assert httpx.post(server.url + "/v1/render", json=SCENE, timeout=30).status_code == 200
     finally:
         server.stop()
+
+
+# --- Slow clients against nginx (docs/security.md, "Slow clients and HTTP timeouts") ---
+
+NOISE = ("#version 410 core\nout vec4 fragColor;\n"
+         "float h(vec2 p) { return fract(sin(dot(p, vec2(12.9898, 78.233))) * 43758.5453); }\n"
+         "void main() { vec2 p = gl_FragCoord.xy; fragColor = vec4(h(p), h(p + 1.0), h(p + 2.0), 1.0); }\n")
+# Noise does not compress: a 2048² PNG of it is about 7 MB, more than a loopback socket's
+# buffers (4 MiB at most, net.ipv4.tcp_wmem) hold, so nginx must wait for its reader.
+LARGE = {"width": 2048, "height": 2048, "shader": {"fragment": NOISE}}
+TCP_CLOSE_WAIT, TCP_CLOSE = 8, 7
+
+
+def _nginx_setting(name: str) -> int:
+    from tests.live import ROOT
+
+    text = (ROOT / "docker" / "nginx.conf").read_text()
+    return int(re.search(rf"^    {name} (\d+)s?;", text, re.M).group(1))
+
+
+def _tcp_state(sock) -> int:
+    import socket
+
+    return sock.getsockopt(socket.IPPROTO_TCP, socket.TCP_INFO, 1)[0]
+
+
+def _closed_by_peer(sock) -> bool:
+    """The other end closed or reset the connection (read without reading the data)."""
+    return _tcp_state(sock) in (TCP_CLOSE_WAIT, TCP_CLOSE)
+
+
+@pytest.fixture(scope="module")
+def proxied(tmp_path_factory):
+    """One web replica (one render process) behind docker/nginx.conf."""
+    d = tmp_path_factory.mktemp("proxied")
+    env = dict(os.environ, SHADEPLAY_ASSET_DIR=str(d / "assets"), SHADEPLAY_JOBS_DB=str(d / "j.db"),
+               SHADEPLAY_LOG_LEVEL="WARNING")
+    proc, port = web_replica("web", d, env)
+    nginx = None
+    try:
+        wait_ready(proc, port)
+        nginx = Nginx(d, [port])
+        wait_until(lambda: _answers(nginx.url + "/livez"), 30, "nginx answering")
+        yield {"nginx": nginx, "port": port}
+    finally:
+        if nginx:
+            nginx.stop()
+        if proc.alive():
+            os.killpg(proc.pid, signal.SIGTERM)
+        proc.stop()
+
+
+class _Probe:
+    """GET /livez through nginx every 20 ms on a connection of its own, timing each."""
+
+    def __init__(self, url: str) -> None:
+        self.client = httpx.Client(timeout=30)
+        self.url, self.latencies, self.failures = url, [], []
+        self.stop = threading.Event()
+        self.thread = threading.Thread(target=self._run, daemon=True)
+        self.thread.start()
+
+    def _run(self) -> None:
+        while not self.stop.is_set():
+            t0 = time.monotonic()
+            try:
+                r = self.client.get(self.url + "/livez")
+                if r.status_code != 200:
+                    self.failures.append(r.status_code)
+            except httpx.HTTPError as exc:
+                self.failures.append(repr(exc))
+            self.latencies.append(time.monotonic() - t0)
+            self.stop.wait(0.02)
+
+    def finish(self) -> dict:
+        self.stop.set()
+        self.thread.join(30)
+        self.client.close()
+        return {"requests": len(self.latencies), "max_ms": round(max(self.latencies) * 1e3, 1), "failures": self.failures}
+
+
+def test_nginx_cuts_a_slowloris_and_a_slow_reader_while_others_are_served(proxied):
+    import socket
+
+    nginx = proxied["nginx"]
+    header_s, send_s = _nginx_setting("client_header_timeout"), _nginx_setting("send_timeout")
+    # The answer is rendered once (the PNG cache then holds it): its full size, for comparison.
+    full = httpx.post(nginx.url + "/v1/render", json=LARGE, timeout=120)
+    assert full.status_code == 200 and len(full.content) > 6 * 2**20, len(full.content)
+    probe = _Probe(nginx.url)
+
+    # A slow reader: asks for the large answer and reads none of it, with a small window.
+    reader = socket.socket()
+    reader.setsockopt(socket.SOL_SOCKET, socket.SO_RCVBUF, 4096)
+    reader.connect(("127.0.0.1", nginx.port))
+    body = json.dumps(LARGE).encode()
+    reader.sendall(b"POST /v1/render HTTP/1.1\r\nHost: x\r\nContent-Type: application/json\r\n"
+                   + f"Content-Length: {len(body)}\r\n\r\n".encode() + body)
+    reader_t0 = time.monotonic()
+    # A slowloris: a byte of its head every 0.5 s.
+    loris = socket.create_connection(("127.0.0.1", nginx.port))
+    loris_t0, sent = time.monotonic(), [0]
+
+    def trickle() -> None:
+        for byte in b"GET /livez HTTP/1.1\r\nHost: x\r\nX-Slow: " + b"a" * 1000:
+            try:
+                loris.send(bytes([byte]))
+            except OSError:
+                return
+            sent[0] += 1
+            time.sleep(0.5)
+
+    threading.Thread(target=trickle, daemon=True).start()
+    try:
+        # Meanwhile others are served: the same large answer, read at once, whole.
+        again = httpx.post(nginx.url + "/v1/render", json=LARGE, timeout=120)
+        assert again.status_code == 200 and again.content == full.content
+        loris_s = wait_until(lambda: _closed_by_peer(loris) and time.monotonic() - loris_t0, header_s + 20,
+                             "nginx closing the slowloris", poll=0.05)
+        reader_s = wait_until(lambda: _closed_by_peer(reader) and time.monotonic() - reader_t0, send_s + 30,
+                              "nginx cutting the slow reader", poll=0.05)
+    finally:
+        loris.close()
+        reader.close()
+        figures = probe.finish()
+    print(f"\nnginx: slowloris ({sent[0]} bytes) closed after {loris_s:.1f} s, slow reader cut after {reader_s:.1f} s; "
+          f"/livez meanwhile: {figures}")
+    assert loris_s >= header_s * 0.9 and sent[0] > header_s  # it sent all along, and was cut by the deadline
+    assert reader_s >= send_s * 0.9
+    log = nginx.error_log()
+    assert re.search(r"client timed out .* while reading client request (line|headers)", log), log[-2000:]
+    assert "while sending to client" in log or "while sending response to client" in log, log[-2000:]
+    assert not figures["failures"] and figures["max_ms"] < 1000, figures
+
+
+def test_nginx_refuses_requests_past_its_per_address_limit_with_a_json_429(proxied):
+    import socket
+
+    nginx = proxied["nginx"]
+    limit = _nginx_setting("limit_conn shadeplay_per_address")
+    # Requests in flight: heads complete, bodies never sent (nginx holds them, not the service).
+    held = []
+    try:
+        for _ in range(limit):
+            s = socket.create_connection(("127.0.0.1", nginx.port), timeout=30)
+            s.sendall(b"POST /v1/render HTTP/1.1\r\nHost: x\r\nContent-Type: application/json\r\nContent-Length: 100\r\n\r\n")
+            held.append(s)
+
+        def refused():
+            r = httpx.get(nginx.url + "/livez", timeout=30)
+            return r if r.status_code == 429 else None
+
+        # The held ones are counted once nginx has read their heads: the next request is refused.
+        r = wait_until(refused, 30, "a request past the limit refused", poll=0.05)
+        body = r.json()
+        assert body["type"] == "too_many_requests" and str(limit) in body["message"] and r.headers["retry-after"] == "1"
+        assert body["request_id"] == r.headers["x-request-id"]
+    finally:
+        for s in held:
+            s.close()
+    wait_until(lambda: _answers(nginx.url + "/livez"), 30, "served again once they are gone")
