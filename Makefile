@@ -34,9 +34,14 @@ run: setup
 
 # Two processes (pytest-xdist) in random order (pytest-randomly, which prints its seed:
 # rerun one order with PYTEST_ARGS="--randomly-seed=N"): no test
-# may lean on another's order or process.
+# may lean on another's order or process.  Then the tests marked serial, alone: they
+# assert the service's own latency while it is attacked (/livez under 1 s, p99 under
+# 50 ms), which a second test process on the same cores would distort.  Each run fails
+# on a failed test and on collecting none (pytest's 5), except that PYTEST_ARGS may
+# select no serial test.
 test: test-setup
-	$(BIN)/python -m pytest -n 2 $(PYTEST_ARGS)
+	$(BIN)/python -m pytest -n 2 -m "not serial" $(PYTEST_ARGS)
+	$(BIN)/python -m pytest -m serial $(PYTEST_ARGS) || { rc=$$?; [ $$rc -eq 5 ] && [ -n "$(PYTEST_ARGS)" ] || exit $$rc; }
 
 # Break the code on purpose (scripts/mutations.toml) and show which test catches each
 # break; slow, so not part of `make test` (docs/accuracy.md has its table).

@@ -221,9 +221,16 @@ def _answer(cx: _Context, kind: str, job, timed: bool = False) -> None:
     cx.conn.send(("error", error.type, error.message, error.errors, error.loc, {"replace": replace}))
 
 
+RENDER_NICENESS = 5  # the CPU pool's processes (server/worker/cpu.py) run at 10
+
+
 def worker_main(conn: Connection, config: dict | None = None) -> None:
     config = config or {}
     _limit_memory(config.get("memory_limit_mb"))  # first: everything loads under it
+    # Below the web process: when renders take every core, the event loop still gets one
+    # at once (/livez and the queue answer while a heavy render runs); alone, a render
+    # runs as fast as before.
+    os.nice(RENDER_NICENESS)
     # Imported here so that the web process, which imports this module to spawn it,
     # never loads the GL stack.
     from server.assets.library import Assets

@@ -3,9 +3,11 @@ and batches a student can send, a probe asks /livez every 20 ms, and no answer t
 1 s, the 99th percentile under 50 ms (the issue's own figures).  The web process's peak
 RSS is sampled beside it and printed (docs/reliability.md records the figures).
 
-Cases: four 32 MiB OBJs at once, a cubemap of six 4096² faces, a GLB whose 20,000 nodes
-form one chain, a batch of 32 noisy 4096² 16-bit scenes (refused up front by the output
-cap), and a batch that streams its PNGs.
+Cases: four 32 MiB OBJs at once, a cubemap of six 4096² faces, and a batch that streams
+its PNGs (the GLB chain and the refused 32 × 4096² batch are tests/robustness/
+test_adversary.py's).  The probed cases are marked ``serial``: `make test` runs them after
+the parallel run, alone, since their figures are the service's and another test process
+sharing the two cores would be measured with them.
 """
 
 from __future__ import annotations
@@ -15,7 +17,6 @@ import json
 import multiprocessing as mp
 import os
 import signal
-import struct
 import time
 import zipfile
 from concurrent.futures import ThreadPoolExecutor
@@ -102,22 +103,6 @@ def big_obj(target: int) -> bytes:
     return data
 
 
-def glb_chain(n: int) -> bytes:
-    """A GLB whose n nodes form one chain, a triangle at its end (400 KB at 20,000 nodes)."""
-    blob = np.array([[0, 0, 0], [1, 0, 0], [0, 1, 0]], "<f4").tobytes() + np.array([0, 1, 2], "<u4").tobytes()
-    doc = {"asset": {"version": "2.0"}, "scene": 0, "scenes": [{"nodes": [0]}],
-           "nodes": [{"children": [i + 1]} for i in range(n - 1)] + [{"mesh": 0}],
-           "meshes": [{"primitives": [{"attributes": {"POSITION": 0}, "indices": 1}]}],
-           "accessors": [{"bufferView": 0, "componentType": 5126, "count": 3, "type": "VEC3", "min": [0, 0, 0], "max": [1, 1, 0]},
-                         {"bufferView": 1, "componentType": 5125, "count": 3, "type": "SCALAR"}],
-           "bufferViews": [{"buffer": 0, "byteLength": 36}, {"buffer": 0, "byteOffset": 36, "byteLength": 12}],
-           "buffers": [{"byteLength": len(blob)}]}
-    js = json.dumps(doc, separators=(",", ":")).encode()
-    js += b" " * (-len(js) % 4)
-    body = struct.pack("<I4s", len(js), b"JSON") + js + struct.pack("<I4s", len(blob), b"BIN\0") + blob
-    return struct.pack("<4sII", b"glTF", 2, 12 + len(body)) + body
-
-
 def face_png(side: int, seed: int) -> bytes:
     """A smooth face (a small PNG that decodes to side² × 3 bytes)."""
     ramp = (np.arange(side, dtype=np.uint32) * 255 // side).astype(np.uint8)
@@ -138,6 +123,7 @@ def noisy(side: int) -> dict:
             "quality": {"precision": "rgba16f", "png_bits": 16}}
 
 
+@pytest.mark.serial
 def test_four_32_mib_objs_at_once(server):
     data = big_obj(server_limit(server) - 4096)
     with Probe(server) as probe, httpx.Client(base_url=server.url, timeout=300) as client:
@@ -154,6 +140,7 @@ def server_limit(server) -> int:
     return 32 * MiB  # SHADEPLAY_MAX_UPLOAD_BYTES's default, which the server runs with
 
 
+@pytest.mark.serial
 def test_a_cubemap_of_six_4096_faces(server):
     files = {f: (f"{f}.png", face_png(4096, i)) for i, f in enumerate(("px", "nx", "py", "ny", "pz", "nz"))}
     with Probe(server) as probe:
@@ -165,21 +152,7 @@ def test_a_cubemap_of_six_4096_faces(server):
     probe.check(f"a cubemap of six 4096² faces ({uploaded / 1024:.0f} KiB)")
 
 
-def test_a_glb_of_a_20000_node_chain(server):
-    data = glb_chain(20_000)
-    with Probe(server) as probe:
-        r = server.client.post("/v1/assets", files={"file": ("chain.glb", data)})
-    assert r.status_code == 413 and r.json()["loc"] == ["file"] and "levels deep" in r.json()["message"], r.text
-    probe.check(f"a {len(data) / 1024:.0f} KB GLB of a 20,000-node chain")
-
-
-def test_a_batch_of_32_noisy_4096_scenes_is_refused_up_front(server):
-    with Probe(server) as probe:
-        r = server.client.post("/v1/render/batch", json={"scenes": [noisy(4096)] * 32})
-    assert r.status_code == 413 and r.json()["loc"] == ["scenes"] and "SHADEPLAY_MAX_OUTPUT_BYTES" in r.json()["message"]
-    probe.check("a batch of 32 noisy 16-bit 4096² scenes")
-
-
+@pytest.mark.serial
 def test_a_batch_streams_its_pngs(server):
     scenes = [dict(noisy(1024), width=1024 + i) for i in range(6)]
     with Probe(server) as probe:

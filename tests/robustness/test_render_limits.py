@@ -281,3 +281,14 @@ def test_a_stopped_idle_process_is_replaced_before_a_job_reaches_it():
         assert server.client.post("/v1/render", json=SMALL).content == before
     finally:
         server.stop()
+
+
+def test_render_processes_run_below_the_web_process(limited):
+    """A render never takes the core the event loop needs: each render process runs at
+    RENDER_NICENESS above this process (the web process's place in the pool's tests)."""
+    from server.worker.process import RENDER_NICENESS
+
+    pool, _ = limited
+    mine = os.getpriority(os.PRIO_PROCESS, 0)
+    for pid in pool.settled():
+        assert os.getpriority(os.PRIO_PROCESS, pid) == min(19, mine + RENDER_NICENESS), pid
