@@ -13,12 +13,16 @@ from server.geometry.primitives import TriangleMesh
 from server.lru import LRU
 
 
+DERIVED_BYTES = 128 * 1024 * 1024
+
+
 class Assets:
     """The routes' and renderers' one door to assets: built-ins, and the store's uploads."""
 
     def __init__(self, store: AssetStore) -> None:
         self.store = store
-        self._derived: LRU[np.ndarray] = LRU(8)
+        # Derived maps (a bump map's normals), bounded by bytes like the store's cache.
+        self._derived: LRU[np.ndarray] = LRU(DERIVED_BYTES, weigh=lambda a: a.nbytes)
 
     @property
     def root(self) -> str:

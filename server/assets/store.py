@@ -91,12 +91,21 @@ def unknown(asset_id: str, loc: list | None = None) -> ShadeplayError:
     return ShadeplayError("unknown_asset", f"no asset {asset_id!r}: upload it to POST /v1/assets first", status=404 if loc is None else 422, loc=loc)
 
 
+CACHE_BYTES = 256 * 1024 * 1024  # decoded assets a process keeps in memory
+
+
+def _array_bytes(entry: tuple[dict, dict[str, np.ndarray]]) -> int:
+    return sum(a.nbytes for a in entry[1].values())
+
+
 class AssetStore:
-    def __init__(self, root: str | Path, cache_entries: int = 32) -> None:
+    def __init__(self, root: str | Path, cache_bytes: int = CACHE_BYTES) -> None:
         self.root = Path(root)
         self.root.mkdir(parents=True, exist_ok=True)
         self._clear_stale()
-        self._cache: LRU[tuple[dict, dict[str, np.ndarray]]] = LRU(cache_entries)
+        # Bounded by bytes, not count: 32 decoded 4096² cubemaps were 1.7 GB of a render
+        # process (a texture, once on the GPU, is read from here again only when evicted there).
+        self._cache: LRU[tuple[dict, dict[str, np.ndarray]]] = LRU(cache_bytes, weigh=_array_bytes)
         self._meta: LRU[dict] = LRU(1024)
 
     def _clear_stale(self) -> None:

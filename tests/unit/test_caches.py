@@ -154,3 +154,22 @@ def test_a_target_past_a_limit_is_refused_naming_the_field_and_the_limit():
         check_target(limits, TargetSpec(2048, 2048, 0, "rgba32f", "unorm24", 2), 64 * 2**20)
     assert info.value.type == "render_memory_exceeded" and info.value.loc == ["quality", "supersample"]
     assert "64 MiB" in info.value.message and "SHADEPLAY_RENDER_MEMORY_MB" in info.value.message
+
+
+def test_the_asset_stores_cache_is_bounded_by_bytes(tmp_path):
+    """Decoded assets a process keeps are bounded by bytes (32 decoded 4096² cubemaps were
+    1.7 GB of a render process when the bound was a count): loads stay exact past it."""
+    import numpy as np
+
+    from server.assets.store import AssetStore, image_asset
+
+    limit = 3 * 64 * 64 * 3  # room for three 64² images
+    store = AssetStore(tmp_path, cache_bytes=limit)
+    rng = np.random.default_rng(7)
+    images = [rng.integers(0, 256, (64, 64, 3), dtype=np.uint8) for _ in range(6)]
+    ids = [store.put("image", *image_asset(img))[0] for img in images]
+    for _ in range(2):
+        for asset_id, img in zip(ids, images):
+            assert np.array_equal(store.load(asset_id)[1]["pixels"], img)
+            assert store._cache.total <= limit
+    assert len(store._cache) == 3
