@@ -22,6 +22,8 @@ and hangs"):
 from __future__ import annotations
 
 import asyncio
+import hashlib
+import json
 import logging
 import math
 import multiprocessing as mp
@@ -34,6 +36,7 @@ from dataclasses import dataclass
 from typing import Any, NoReturn
 
 from server.errors import RenderFailed, ShadeplayError
+from server.lru import LRU
 from server.metrics import Metrics
 from server.worker.compiler_crash import compiler_crashed, job_sources
 from server.worker.process import MiB, memory_exceeded, worker_main
@@ -92,6 +95,8 @@ class _Worker:
         self.busy = False
         self.peak_data = 0
         self.killed_for: str | None = None
+        self.job = 0  # jobs handed to it: the watchdog's kill names the one it sampled
+        self.wake: threading.Event | None = None  # the watchdog's, set as each job starts
 
     def wait_ready(self) -> dict:
         if not self.conn.poll(STARTUP_TIMEOUT_S):
@@ -138,7 +143,11 @@ class _Worker:
         if ping_s is not None:
             self.ping(ping_s)
         self._send(message)
-        self.peak_data, self.busy = 0, True
+        self.peak_data, self.killed_for = 0, None
+        self.job += 1
+        self.busy = True
+        if self.wake is not None:
+            self.wake.set()  # after busy: the watchdog samples this job from its start
         try:
             if not self.conn.poll(timeout):
                 raise TimeoutError
@@ -170,16 +179,17 @@ class _Watchdog(threading.Thread):
 
     def run(self) -> None:
         while not self.stopping:
+            self.wake.clear()  # before looking: a job that starts after this wakes the wait
             busy = [w for w in list(self.workers) if w.busy]
             if not busy:
                 self.wake.wait(1.0)
-                self.wake.clear()
                 continue
             for worker in busy:
                 self._sample(worker)
             time.sleep(WATCHDOG_PERIOD_S)
 
     def _sample(self, worker: _Worker) -> None:
+        job = worker.job  # the kill below is for this job only, not one that began since
         try:
             with open(f"/proc/{worker.process.pid}/statm") as f:
                 fields = f.read().split()
@@ -187,7 +197,7 @@ class _Watchdog(threading.Thread):
             return  # gone: the pool sees it
         rss, data = int(fields[1]) * self.page, int(fields[5]) * self.page
         worker.peak_data = max(worker.peak_data, data)
-        if rss > self.limit and worker.busy:
+        if rss > self.limit and worker.busy and worker.job == job:
             log.warning("render process %d: RSS %d MiB past the limit of %d MiB: killing it",
                         worker.index, rss // MiB, self.limit // MiB)
             worker.killed_for = "memory"
@@ -203,6 +213,10 @@ class RenderOutput:
     meta: dict[str, Any]
     queue_ms: float
     ipc_ms: float = 0.0  # the round trip to the render process less the job's own time
+
+
+def _sources_key(sources: dict[str, str]) -> str:
+    return hashlib.sha256(json.dumps(sources, sort_keys=True).encode()).hexdigest()
 
 
 def _numbered(message: tuple, attempt: int) -> tuple:
@@ -242,6 +256,9 @@ class WorkerPool:
         self._idle: asyncio.Queue[_Worker] | None = None
         self._workers: set[_Worker] = set()
         self._respawns: set[asyncio.Task] = set()
+        # Student sources the compiler crashed on twice: answered at once when sent again,
+        # so that a student resending one does not kill two processes a time.
+        self._crashers: LRU[bool] = LRU(256)
         self._watchdog = _Watchdog(self._workers, self.memory_limit_mb * MiB) if self.memory_limit_mb else None
         self._next_index = 0
         self._closing = False
@@ -371,10 +388,12 @@ class WorkerPool:
             worker = await self._next_idle()
             t1 = time.perf_counter()
             self.metrics.in_flight.inc()
-            if self._watchdog is not None:
-                self._watchdog.wake.set()
+            worker.wake = self._watchdog.wake if self._watchdog is not None else None
+            call = loop.run_in_executor(self._executor, worker.call, message, timeout_s, self.ping_timeout_s)
             try:
-                reply = await loop.run_in_executor(self._executor, worker.call, message, timeout_s, self.ping_timeout_s)
+                # Shielded: a request cancelled at its deadline leaves the job to finish
+                # (its process then goes back to the idle queue, see _settle).
+                reply = await asyncio.shield(call)
                 return reply, worker, t1
             except _Gone:
                 # Dead before the job reached it (is_alive() can miss a just-killed one):
@@ -396,8 +415,30 @@ class WorkerPool:
                 ) from None
             except _Died:
                 raise _Died(worker) from None
+            except asyncio.CancelledError:
+                call.add_done_callback(lambda done, w=worker: self._settle(w, done))
+                raise
+            except BaseException:
+                # Anything else (a reply that would not unpickle, say): the process's state
+                # is unknown, so it is replaced rather than lost from the pool.
+                self._replace(worker, "lost")
+                raise
             finally:
                 self.metrics.in_flight.dec()
+
+    def _settle(self, worker: _Worker, done: asyncio.Future) -> None:
+        """A job whose request was cancelled has ended: its process is idle again if the
+        job ended as jobs do, else replaced."""
+        if done.cancelled() or done.exception() is not None:
+            self._replace(worker, "lost")
+        elif self._closing:
+            worker.kill()
+        else:
+            reply = done.result()
+            if reply[0] == "error" and len(reply) > 5 and reply[5].get("replace"):
+                self._replace(worker, "unsound")
+            else:
+                self._idle.put_nowait(worker)
 
     def _died_of_memory(self, worker: _Worker) -> bool:
         """Whether a process that died during a job ran out of memory: killed by the
@@ -414,6 +455,9 @@ class WorkerPool:
         timeout_s = timeout_s or self.render_timeout_s
         self._refuse_if_full()
         sources = job_sources(message)
+        crasher = _sources_key(sources) if sources else None
+        if crasher is not None and self._crashers.get(crasher):
+            raise compiler_crashed(sources, 0)
         # A student shader gets one retry: a second death is the shader's, not the machine's.
         retries = min(1, self.crash_retries) if sources else self.crash_retries
         t0 = time.perf_counter()
@@ -436,6 +480,7 @@ class WorkerPool:
                 if attempts <= retries:
                     continue
                 if sources and attempts > 1:
+                    self._crashers.put(crasher, True)
                     raise compiler_crashed(sources, attempts) from None
                 raise RenderFailed(
                     f"infrastructure failure: the render process died on {attempts} "

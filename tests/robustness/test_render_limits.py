@@ -292,3 +292,42 @@ def test_render_processes_run_below_the_web_process(limited):
     mine = os.getpriority(os.PRIO_PROCESS, 0)
     for pid in pool.settled():
         assert os.getpriority(os.PRIO_PROCESS, pid) == min(19, mine + RENDER_NICENESS), pid
+
+
+def test_a_shader_the_compiler_crashed_on_is_answered_at_once_when_sent_again(limited):
+    """The same crashing source again costs no process: the pool remembers it."""
+    pool, before = limited
+    scene = shader_scene(long_sum(TERMS, f"again {time.time()}"))
+    with pytest.raises(ShadeplayError):
+        pool.render(scene)
+    pids, restarts = pool.settled(), pool.pool.restarts
+    with pytest.raises(ShadeplayError) as caught:
+        pool.render(scene)
+    assert caught.value.type == "shader_compiler_crashed" and caught.value.attempts == 0
+    assert pool.pool.restarts == restarts and pool.settled() == pids
+    assert pool.render(SMALL).png == before
+
+
+def test_the_watchdog_samples_a_job_from_its_start(limited):
+    """A job is sampled from the moment it is sent: a 0.3 s job started on an idle pool has
+    its data size seen (before, the watchdog, woken before the job was marked busy, slept
+    on for a second and never saw it)."""
+    pool, _ = limited
+    pool.settled()
+    for w in pool.pool._workers:
+        w.peak_data = 0
+    pool.render(SMALL, debug={"sleep_s": 0.3})
+    assert any(w.peak_data > 0 for w in pool.pool._workers), [w.peak_data for w in pool.pool._workers]
+
+
+def test_a_cancelled_job_gives_its_process_back(limited):
+    """A request cancelled mid-job (a streamed batch whose client went away) leaves the job
+    to finish and its process goes back to the idle queue: none lost from the pool, none
+    killed (before, the process was never handed back and the pool shrank for good)."""
+    pool, before = limited
+    pids, restarts = pool.settled(), pool.pool.restarts
+    job = asyncio.run_coroutine_threadsafe(pool.pool.render(SMALL, {"sleep_s": 0.5}), pool.loop)
+    wait_until(lambda: pool.pool._idle.qsize() < pool.pool.size, 30, "the job handed to a process")
+    job.cancel()
+    assert pool.settled() == pids and pool.pool.restarts == restarts
+    assert pool.render(SMALL).png == before
