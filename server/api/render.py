@@ -8,6 +8,7 @@ preferred (highest q) of those wins, PNG on a tie or when nothing listed is offe
 
 from __future__ import annotations
 
+import logging
 import time
 
 from fastapi import APIRouter, Request, Response
@@ -98,6 +99,8 @@ def test_hooks(request: Request, settings: Settings) -> dict | None:
             debug["sleep_s"] = min(float(request.headers["x-shadeplay-test-sleep-s"]), 600.0)
         except ValueError:
             raise ShadeplayError("validation_error", "X-Shadeplay-Test-Sleep-S is not a number") from None
+        # Logged with the request id, so a test can see which replica holds a slow request.
+        logging.getLogger("shadeplay.test_hooks").info("test hook: sleep %.3g s", debug["sleep_s"])
     if request.headers.get("x-shadeplay-test-crash"):
         debug["crash"] = True
     return debug or None

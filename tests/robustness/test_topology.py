@@ -193,10 +193,13 @@ def test_topology_survives_a_killed_replica_and_worker(topology):
         t.start()
     try:
         # Kill when the load is under way: renders and batches done, a grade running on a
-        # worker, and slow renders in flight (so some are on the replica that dies).
+        # worker, and slow renders in flight (one of them on the replica that dies).
         wait_until(lambda: load.done("render") >= 10 and load.done("batch") >= 2, START_S, "load under way", poll=0.05)
         worker, worker_job = wait_until(lambda: _busy_worker(redis, topology["workers"]), START_S, "a worker grading")
-        wait_until(lambda: len(load.in_flight("slow render")) >= 4, START_S, "slow renders in flight")
+        # The victim's log names each slow request it has received (the test hook logs it with
+        # its request id): kill while one of them is still in flight, not on a guess.
+        wait_until(lambda: any(c.rid in victim.log() for c in load.in_flight("slow render")), START_S,
+                   "a slow render in flight on the victim", poll=0.05)
         killed_at, killed_wall = time.monotonic(), time.time()
         os.kill(victim.pid, signal.SIGKILL)
         os.kill(worker.pid, signal.SIGKILL)
