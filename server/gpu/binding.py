@@ -1,6 +1,6 @@
 """A scene's uniforms and textures into a linked program, for the render and the bake.
 
-Decision (issue 18.3): binding is functions of the GPU resources (server/gpu/resources.py),
+Decision: binding is functions of the GPU resources (server/gpu/resources.py),
 not methods of the renderer, so that the bake binds a scene exactly as the render does
 without reaching into a renderer.  The uniforms' values come from server/gpu/uniforms.py;
 here they are written, and each sampler the program really reads gets a texture unit.

@@ -1,6 +1,6 @@
 """What this GL can allocate, and a scene's render target checked against it before it is.
 
-Decision (issue 25): a target the GL cannot make is the scene's problem, a 422 naming the
+Decision: a target the GL cannot make is the scene's problem, a 422 naming the
 field, never a 502.  Before allocating, the target's side (width × quality.supersample)
 is checked against GL_MAX_RENDERBUFFER_SIZE, GL_MAX_TEXTURE_SIZE and GL_MAX_VIEWPORT_DIMS,
 its sample count against what its formats offer (glGetInternalformativ's GL_SAMPLES for

@@ -1,6 +1,6 @@
 """The one byte budget of a render process's GPU caches (SHADEPLAY_GPU_CACHE_MB).
 
-Decision (issue 25): textures, cubemaps, image-based lighting's levels, meshes and render
+Decision: textures, cubemaps, image-based lighting's levels, meshes and render
 targets are entries of one least-recently-used cache bounded in bytes, not one cache per
 kind bounded by count: a count let six 4096² cubemaps keep 5.8 GB in one process.  Each
 entry's bytes are what was uploaded or allocated (``texture_bytes``, ``mesh_bytes``,

@@ -1,6 +1,6 @@
 """A render as named passes over the GPU resources (server/gpu/resources.py).
 
-Decision (issue 18.3): :meth:`server.gpu.renderer.Renderer.render` is this sequence, each
+Decision: :meth:`server.gpu.renderer.Renderer.render` is this sequence, each
 step a function of its own:
 
 1. :func:`programs_for`: the mesh's program (the scene's composed one, or the uber-shader),

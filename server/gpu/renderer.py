@@ -1,6 +1,6 @@
 """One scene -> pixels, in the render process that owns the GL context.
 
-Decision (issue 18.3): the renderer is small.  The GL objects kept from one request to the
+Decision: the renderer is small.  The GL objects kept from one request to the
 next (programs, meshes, textures, vertex arrays, targets) are one
 :class:`~server.gpu.resources.GPUResources`; a render is the named passes of
 server/gpu/passes.py in order (programs, mesh setup, frame, outline, mesh, skybox, resolve,

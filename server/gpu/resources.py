@@ -1,4 +1,4 @@
-"""The GL objects of one render process's context, in one object (issue 18.3).
+"""The GL objects of one render process's context, in one object.
 
 Decision: :class:`GPUResources` owns the context and everything made on it that outlives
 a request: the program cache (server/gpu/programs.py), meshes, textures, image-based

@@ -1,6 +1,6 @@
 """The GL state every job starts from, set in one place.
 
-Decision (issue 25): a render process runs renders, bakes, image-based lighting's
+Decision: a render process runs renders, bakes, image-based lighting's
 prefiltering and the GLSL harness one after another on one context, and each changes
 context state (the bound framebuffer, viewport, depth test, culling, clip control, texture
 units).  A job that trusted what the one before left, or restored a binding it had not
