@@ -20,7 +20,7 @@ from __future__ import annotations
 
 import math
 import time
-from dataclasses import dataclass, field, fields
+from dataclasses import dataclass, field
 
 import moderngl
 import numpy as np
@@ -30,7 +30,7 @@ from server.errors import invalid
 from server.gpu.binding import write_scene
 from server.gpu.resources import GPUResources
 from server.scene.schema import Scene
-from server.shading.features import FeatureKey, Stage
+from server.shading.features import bake_key
 
 # UV tiles one bake may draw (instances); meshes whose UVs span more are refused.
 MAX_UV_TILES = 16
@@ -39,24 +39,6 @@ MAX_UV_TILES = 16
 MAX_UV_OVERLAP = 1.1
 # Texels of the map's far side considered across each edge when filling the gutter.
 GUTTER_WRAP = 32
-
-
-@dataclass(frozen=True)
-class BakeKey(FeatureKey):
-    """A scene's program with its vertex stage in UV space."""
-
-    def chunk_for(self, name: str, stage: Stage) -> str | None:
-        if name == "shading_vertex":
-            return "shading_bake_vertex"
-        return super().chunk_for(name, stage)
-
-
-def bake_key(scene: Scene) -> BakeKey:
-    """Per fragment whatever the scene's shading, with UVs; the outline and skybox are
-    passes of the view, not of the surface, and stay out."""
-    base = FeatureKey.of(scene)
-    values = {f.name: getattr(base, f.name) for f in fields(base)}
-    return BakeKey(**values | {"shading": "phong", "uv": True, "outline": False, "skybox": False})
 
 
 @dataclass

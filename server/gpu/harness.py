@@ -8,34 +8,14 @@ textures.  The program is composed from the same chunk files as a scene's, so a 
 from __future__ import annotations
 
 import math
-from dataclasses import dataclass
 
 import moderngl
 import numpy as np
 
 from server.gpu.uniforms import material_uniforms, write_uniforms
-from server.shading.features import Define, FeatureKey
+from server.shading.features import harness_key
 
-FUNCTIONS = ("reflect", "distance_factor", "spot", "numerics")
-__all__ = ["Harness", "HarnessKey", "harness_key", "material_uniforms", "spot_uniforms"]
-
-
-@dataclass(frozen=True)
-class HarnessKey(FeatureKey):
-    """A FeatureKey whose templates are the harness's; ``function`` picks what is tested."""
-
-    function: str = "reflect"
-    templates = ("harness.vert", "harness.frag")
-
-    def defines(self) -> list[Define]:
-        return super().defines() + [(f"HARNESS_{self.function.upper()}", None)]
-
-
-def harness_key(lighting: str, function: str) -> HarnessKey:
-    return HarnessKey(
-        shading="phong", lighting=lighting, space="eye",
-        directional_lights=0, point_lights=0, spot_lights=1, attenuates=True, function=function,
-    )
+__all__ = ["Harness", "material_uniforms", "spot_uniforms"]
 
 
 class Harness:

@@ -28,7 +28,7 @@ import moderngl
 import numpy as np
 
 from server.gpu.memory import GpuCache, texture_bytes
-from server.shading.features import _FixedProgram
+from server.shading.features import PrefilterKey
 
 DFG_SIZE = 64
 DFG_NODES, DFG_TURNS = 64, 17
@@ -184,12 +184,6 @@ def irradiance_sh(faces: np.ndarray) -> np.ndarray:
 def irradiance_from_sh(coefficients: np.ndarray, n: np.ndarray) -> np.ndarray:
     """E(n)/π (..., 3) from ``irradiance_sh``'s coefficients, as the shader evaluates it."""
     return np.maximum(_sh_basis(n) @ coefficients, 0.0)
-
-
-@dataclass(frozen=True)
-class PrefilterKey(_FixedProgram):
-    templates = ("ibl_prefilter.vert", "ibl_prefilter.frag")
-    name = "ibl_prefilter"
 
 
 @dataclass

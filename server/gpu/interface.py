@@ -12,7 +12,6 @@ and the closest name that is supplied.
 from __future__ import annotations
 
 import difflib
-import math
 import re
 from dataclasses import dataclass, field
 
@@ -20,15 +19,14 @@ import moderngl
 import numpy as np
 
 from server.errors import ShadeplayError
-from server.geometry.transforms import look_at, model_matrix, normal_matrix, perspective, perspective_reversed_z
 from server.gpu.uniforms import scene_uniforms
-from server.scene.schema import DirectionalLight, PointLight, Scene, SpotLight
+from server.scene.schema import Scene
 from server.shading.compose import program_source, student_version
 from server.shading.declarations import Declarations, parse
-from server.shading.dialects import Dialect, dialect, other_dialect_name
+from server.shading.dialects import Dialect, Missing, Sampler, other_dialect_name
+from server.shading.dialects.tables import MAX_LIGHTS
 from server.shading.features import FeatureKey
 
-MAX_LIGHTS = 8
 GL_TYPES = {
     5126: "float", 35664: "vec2", 35665: "vec3", 35666: "vec4", 5124: "int", 35667: "ivec2", 35668: "ivec3",
     35669: "ivec4", 35670: "bool", 35674: "mat2", 35675: "mat3", 35676: "mat4", 35678: "sampler2D",
@@ -37,19 +35,6 @@ GL_TYPES = {
     35689: "mat4x2", 35690: "mat4x3", 35679: "sampler3D", 35682: "sampler2DShadow", 36289: "sampler2DArray",
 }
 SAMPLER_TYPES = {"sampler2D": "2d", "samplerCube": "cube"}
-
-
-@dataclass(frozen=True)
-class Missing:
-    """A name the dialect knows that this scene cannot fill, and why."""
-
-    reason: str
-
-
-@dataclass(frozen=True)
-class Sampler:
-    kind: str  # "image", "bump", "normal", "cube" (an asset) or "color" (a 1×1 texture)
-    source: object  # the asset id, (id, strength) for a bump map, or an RGB colour
 
 
 @dataclass
@@ -91,212 +76,13 @@ def _base(name: str) -> str:
 # --- what each dialect supplies -------------------------------------------------
 
 
-def _matrices(scene: Scene) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
-    cam = scene.camera
-    projection = perspective_reversed_z if scene.quality.depth == "reversed_float" else perspective
-    return (
-        model_matrix(scene.model),
-        look_at(cam.eye, cam.target, cam.up),
-        projection(cam.fov_y_deg, scene.width / scene.height, cam.near, cam.far),
-    )
-
-
-def _unit(v) -> np.ndarray:
-    v = np.asarray(v, dtype=np.float64)
-    return v / np.linalg.norm(v)
-
-
-def _lights(scene: Scene) -> list:
-    return [] if scene.lighting == "unlit" else list(scene.lights)
-
-
-def _first(scene: Scene, *types):
-    return next((l for l in _lights(scene) if isinstance(l, types)), None)
-
-
-def _none(what: str) -> Missing:
-    return Missing(f"it needs {what} in the scene's lights, and there is none")
-
-
-def _diffuse_sampler(scene: Scene) -> Sampler:
-    m = scene.material
-    return Sampler("image", m.diffuse_map) if m.diffuse_map else Sampler("color", tuple(m.diffuse))
-
-
-def _normal_sampler(scene: Scene) -> Sampler | Missing:
-    m = scene.material
-    if m.normal_map is not None:
-        return Sampler("normal", m.normal_map.texture)
-    if m.bump_map is not None:
-        return Sampler("bump", (m.bump_map.texture, m.bump_map.strength))
-    return Missing("it is bound only when the scene sets material.normal_map or material.bump_map")
-
-
-def _learnopengl(scene: Scene) -> dict[str, object]:
-    M, V, P = _matrices(scene)
-    m = scene.material
-    u: dict[str, object] = {
-        "model": M, "view": V, "projection": P, "shadeplay_normal_matrix": normal_matrix(M),
-        "viewPos": scene.camera.eye, "objectColor": m.diffuse,
-        "material.ambient": m.ambient, "material.diffuse": m.diffuse, "material.specular": m.specular,
-        "material.shininess": m.shininess,
-        # Samplers of the lighting-maps chapter: the scene's map, else its constant colour.
-        "material.diffuse#sampler": _diffuse_sampler(scene),
-        "material.specular#sampler": Sampler("color", tuple(m.specular)),
-        "material.emission#sampler": Sampler("color", (0.0, 0.0, 0.0)),
-    }
-    lights = _lights(scene)
-    first = lights[0] if lights else None
-    positional = _first(scene, PointLight, SpotLight)
-    u["lightPos"] = positional.position if positional else _none("a point or spot light")
-    u["lightColor"] = first.diffuse if first else _none("a light")
-    if first is not None:
-        u.update(_learnopengl_light("light", first))
-    directional, spot = _first(scene, DirectionalLight), _first(scene, SpotLight)
-    if directional is not None:
-        u.update(_learnopengl_light("dirLight", directional))
-    if spot is not None:
-        u.update(_learnopengl_light("spotLight", spot))
-    points = [l for l in lights if isinstance(l, PointLight)]
-    for i in range(MAX_LIGHTS):
-        if i < len(points):
-            u.update(_learnopengl_light(f"pointLights[{i}]", points[i]))
-        else:  # an unused slot: dark, and c1 = 1 so that the tutorial's 1/(c1 + ...) stays finite
-            u.update({f"pointLights[{i}].{k}": (0.0, 0.0, 0.0) for k in ("position", "ambient", "diffuse", "specular")})
-            u.update({f"pointLights[{i}].constant": 1.0, f"pointLights[{i}].linear": 0.0, f"pointLights[{i}].quadratic": 0.0})
-    return u
-
-
-def _learnopengl_light(prefix: str, light) -> dict[str, object]:
-    u: dict[str, object] = {f"{prefix}.ambient": light.ambient, f"{prefix}.diffuse": light.diffuse, f"{prefix}.specular": light.specular}
-    if isinstance(light, DirectionalLight):
-        u[f"{prefix}.direction"] = _unit(light.direction)
-        u[f"{prefix}.position"] = Missing(f"the scene's light that `{prefix}` stands for is directional")
-        return u
-    a = light.attenuation
-    u.update({f"{prefix}.position": light.position, f"{prefix}.constant": a.constant,
-              f"{prefix}.linear": a.linear, f"{prefix}.quadratic": a.quadratic})
-    if isinstance(light, SpotLight):
-        inner = light.inner_cutoff_deg if light.inner_cutoff_deg is not None else light.cutoff_deg
-        u.update({f"{prefix}.direction": _unit(light.direction),
-                  f"{prefix}.cutOff": math.cos(math.radians(inner)),
-                  f"{prefix}.outerCutOff": math.cos(math.radians(light.cutoff_deg))})
-    return u
-
-
-def _cookbook(scene: Scene) -> dict[str, object]:
-    M, V, P = _matrices(scene)
-    MV = V @ M
-    m = scene.material
-    u: dict[str, object] = {
-        "ModelViewMatrix": MV, "NormalMatrix": normal_matrix(MV), "ProjectionMatrix": P, "MVP": P @ MV,
-        "ModelMatrix": M, "ViewMatrix": V,
-        "Material.Ka": m.ambient, "Material.Kd": m.diffuse, "Material.Ks": m.specular, "Material.Shininess": m.shininess,
-        "Ka": m.ambient, "Kd": m.diffuse, "Ks": m.specular, "Shininess": m.shininess,
-        "Tex1#sampler": _diffuse_sampler(scene), "ColorTex#sampler": _diffuse_sampler(scene),
-        "NormalMapTex#sampler": _normal_sampler(scene),
-    }
-
-    def eye_position(light) -> np.ndarray:
-        # The Cookbook's w = 0 marks a directional light, whose xyz points towards it.
-        if isinstance(light, DirectionalLight):
-            return np.append(V[:3, :3] @ -_unit(light.direction), 0.0)
-        return V @ np.append(np.asarray(light.position, dtype=np.float64), 1.0)
-
-    def light_fields(prefix: str, light) -> dict[str, object]:
-        return {f"{prefix}.Position": eye_position(light), f"{prefix}.La": light.ambient, f"{prefix}.Ld": light.diffuse,
-                f"{prefix}.Ls": light.specular, f"{prefix}.L": light.diffuse, f"{prefix}.Intensity": light.diffuse}
-
-    lights = _lights(scene)
-    if lights:
-        u.update(light_fields("Light", lights[0]))
-        first = light_fields("Light", lights[0])
-        u.update({"LightPosition": first["Light.Position"], "LightIntensity": lights[0].diffuse,
-                  "La": lights[0].ambient, "Ld": lights[0].diffuse, "Ls": lights[0].specular})
-    for i in range(MAX_LIGHTS):
-        if i < len(lights):
-            u.update(light_fields(f"lights[{i}]", lights[i]))
-        else:
-            u.update({f"lights[{i}].{k}": (0.0, 0.0, 0.0) for k in ("La", "Ld", "Ls", "L", "Intensity")})
-            u[f"lights[{i}].Position"] = (0.0, 0.0, 1.0, 0.0)
-    spot = _first(scene, SpotLight)
-    if spot is not None:
-        pos = (V @ np.append(np.asarray(spot.position, dtype=np.float64), 1.0))[:3]
-        axis = _unit(V[:3, :3] @ _unit(spot.direction))
-        u.update({  # the third edition's fields (radians), then the second's (degrees)
-            "Spot.Position": pos, "Spot.L": spot.diffuse, "Spot.La": spot.ambient, "Spot.Direction": axis,
-            "Spot.Exponent": spot.exponent, "Spot.Cutoff": math.radians(spot.cutoff_deg),
-            "Spot.position": np.append(pos, 1.0), "Spot.intensity": spot.diffuse, "Spot.direction": axis,
-            "Spot.exponent": spot.exponent, "Spot.cutoff": spot.cutoff_deg,
-        })
-    return u
-
-
-def _webgl(scene: Scene) -> dict[str, object]:
-    M, V, P = _matrices(scene)
-    m = scene.material
-    u: dict[str, object] = {
-        "u_world": M, "u_worldInverseTranspose": np.linalg.inv(M).T, "u_worldViewProjection": P @ V @ M,
-        "u_matrix": P @ V @ M, "u_projection": P, "u_view": V, "u_viewProjection": P @ V,
-        "u_viewWorldPosition": scene.camera.eye, "u_color": (*m.diffuse, 1.0), "u_shininess": m.shininess,
-        "u_texture#sampler": _diffuse_sampler(scene),
-    }
-    lights = _lights(scene)
-    directional, positional, spot = _first(scene, DirectionalLight), _first(scene, PointLight, SpotLight), _first(scene, SpotLight)
-    u["u_reverseLightDirection"] = -_unit(directional.direction) if directional else _none("a directional light")
-    u["u_lightWorldPosition"] = positional.position if positional else _none("a point or spot light")
-    u["u_lightColor"] = lights[0].diffuse if lights else _none("a light")
-    # The lessons have no k_s: their specular colour is the light's, times the material's here.
-    u["u_specularColor"] = tuple(np.multiply(lights[0].specular, m.specular)) if lights else _none("a light")
-    if spot is not None:
-        inner = spot.inner_cutoff_deg if spot.inner_cutoff_deg is not None else spot.cutoff_deg
-        u.update({"u_lightDirection": _unit(spot.direction), "u_limit": math.cos(math.radians(spot.cutoff_deg)),
-                  "u_innerLimit": math.cos(math.radians(inner)), "u_outerLimit": math.cos(math.radians(spot.cutoff_deg))})
-    return u
-
-
-def _threejs(scene: Scene) -> dict[str, object]:
-    M, V, P = _matrices(scene)
-    return {
-        "modelMatrix": M, "modelViewMatrix": V @ M, "projectionMatrix": P, "viewMatrix": V,
-        "normalMatrix": normal_matrix(V @ M), "cameraPosition": scene.camera.eye, "isOrthographic": False,
-    }
-
-
-def _shadeplay(scene: Scene, key: FeatureKey) -> dict[str, object]:
-    u: dict[str, object] = dict(scene_uniforms(scene))
-    counts = {"directional": 0, "point": 0, "spot": 0}
-    for light in scene.lights:
-        counts[light.type] += 1
-    fields = {"directional": ("to_light", "ambient", "diffuse", "specular"),
-              "point": ("position", "attenuation", "ambient", "diffuse", "specular"),
-              "spot": ("position", "direction", "cos_cutoff", "sin_cutoff", "exponent", "attenuation", "ambient", "diffuse", "specular")}
-    for kind, names in fields.items():  # slots past the scene's lights: declared, left at zero
-        for i in range(counts[kind], MAX_LIGHTS):
-            for f in names:
-                u.setdefault(f"u_{kind}[{i}].{f}", 0.0 if f in ("cos_cutoff", "sin_cutoff", "exponent") else (0.0, 0.0, 0.0))
-    m, env = scene.material, scene.environment
-    u["u_diffuse_map#sampler"] = (
-        Sampler("image", m.diffuse_map) if m.diffuse_map else Missing("it is bound only when the scene sets material.diffuse_map")
-    )
-    u["u_normal_map#sampler"] = _normal_sampler(scene)
-    u["u_environment#sampler"] = (
-        Sampler("cube", env.cubemap) if env is not None and env.reflect is not None
-        else Missing("it is bound only when the scene sets environment.reflect")
-    )
-    if scene.lighting == "cel":
-        u["u_toon_lut#sampler"] = Sampler("color", (0.0, 0.0, 0.0))  # bound by server/gpu/binding.py
-    if key.environment == "prefiltered":
-        u["u_env_lod"] = 0.0  # written by server/gpu/binding.py
-    return u
-
-
 def supplied(scene: Scene, key: FeatureKey) -> dict[str, object]:
     """Every uniform name (``#sampler`` for a sampler) the service fills for this scene and
-    dialect: a value, a :class:`Sampler`, or :class:`Missing` with the reason."""
-    if key.dialect == "shadeplay":
-        return _shadeplay(scene, key)
-    return {"learnopengl": _learnopengl, "glsl_cookbook": _cookbook, "webgl": _webgl, "threejs": _threejs}[key.dialect](scene)
+    dialect: a value, a :class:`Sampler`, or :class:`Missing` with the reason.  A dialect
+    that is not fed its own uniforms only reads the service's, which its table extends."""
+    d = key.dialect_entry
+    own = d.uniforms(scene, key)
+    return own if d.own_uniforms_only else {**scene_uniforms(scene), **own}
 
 
 # --- the check -------------------------------------------------------------------
@@ -350,7 +136,7 @@ def check_stages(key: FeatureKey) -> None:
     """Before compiling: every fragment input some vertex stage writes (GLSL ES makes a
     missing one a link error, desktop GLSL an undefined value; either way the student gets
     the name, the line and a suggestion)."""
-    d = dialect(key.dialect)
+    d = key.dialect_entry
     stage = key.custom_fragment if key.custom_fragment is not None else key.custom_vertex
     if not student_version(stage, d).es:
         return  # it links: plan() reports it with everything else
@@ -362,7 +148,7 @@ def check_stages(key: FeatureKey) -> None:
 
 def plan(program: moderngl.Program, key: FeatureKey, scene: Scene) -> Plan:
     """Check a linked student program against the interface; how to feed it, or a 422."""
-    d = dialect(key.dialect)
+    d = key.dialect_entry
     sources = _Sources(key)
     errors: list[dict] = []
     attributes = _attributes(program, key, d, sources, errors)
@@ -370,9 +156,9 @@ def plan(program: moderngl.Program, key: FeatureKey, scene: Scene) -> Plan:
     values, samplers = _uniforms(program, key, scene, d, sources, errors)
     if errors:
         raise interface_error(errors)
-    if key.dialect == "shadeplay":
-        samplers = {}  # checked only: server/gpu/binding.py binds shadeplay's own samplers
-    return Plan(attributes, values, samplers, own_uniforms_only=key.dialect != "shadeplay")
+    if not d.own_uniforms_only:
+        samplers = {}  # checked only: server/gpu/binding.py binds the service's own samplers
+    return Plan(attributes, values, samplers, own_uniforms_only=d.own_uniforms_only)
 
 
 def interface_error(errors: list[dict]) -> ShadeplayError:

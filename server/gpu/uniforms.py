@@ -12,7 +12,7 @@ import math
 import numpy as np
 
 from server.geometry.transforms import look_at, model_matrix, normal_matrix, perspective, perspective_reversed_z
-from server.scene.schema import DirectionalLight, PointLight, Scene, SpotLight
+from server.scene.schema import DirectionalLight, PointLight, Scene, SpotLight, conventions_of
 from server.gpu.glossy import lobe_exponent
 from server.gpu.ibl import DFG_SIZE, prefilter_levels
 from server.scene.parse import DECAY_EPSILON, WINDOWED_EPSILON
@@ -162,7 +162,7 @@ def scene_uniforms(scene: Scene) -> dict[str, object]:
         u["u_exposure"] = 2.0 ** scene.output.exposure
 
     counts = {"directional": 0, "point": 0, "spot": 0}
-    clamp = scene.conventions is None or scene.conventions.clamp_attenuation
+    clamp = conventions_of(scene).clamp_attenuation
     for light in scene.lights:
         kind = light.type
         name = f"u_{kind}[{counts[kind]}]"

@@ -30,7 +30,7 @@ import numpy as np
 
 from server.reference.lighting import distance_falloff
 from server.scene.presets import MATERIAL_PRESETS
-from server.scene.schema import Attenuation, Cel, Material, Scene
+from server.scene.schema import Attenuation, Cel, Material, Scene, conventions_of
 
 PHYSICAL = ("normalized_phong", "normalized_blinn_phong", "ggx")
 LECTURE_REDS = tuple((byte / 255.0, 0.0, 0.0) for byte in (0x44, 0x88, 0xCC, 0xFF))
@@ -60,7 +60,7 @@ def _intensity(light, scene: Scene) -> float:
         return math.pi
     centre = np.asarray(scene.model.translate, dtype=np.float64)
     d = float(np.linalg.norm(np.asarray(light.position, dtype=np.float64) - centre))
-    clamp = scene.conventions is None or scene.conventions.clamp_attenuation
+    clamp = conventions_of(scene).clamp_attenuation
     f = float(distance_falloff(light, np.array(d), clamp))
     return math.pi / max(f, 1e-20) if f > 0 else math.pi
 

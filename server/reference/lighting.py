@@ -13,7 +13,7 @@ import math
 import numpy as np
 
 from server.reference.brdf import blinn_lobe, cel_color, ggx_material, ggx_specular, normalization, phong_lobe
-from server.scene.schema import Conventions
+from server.scene.schema import conventions_of
 
 
 def _unit(v: np.ndarray) -> np.ndarray:
@@ -75,11 +75,6 @@ def specular(lighting: str, n: np.ndarray, l: np.ndarray, v: np.ndarray, shinine
     return np.where(n_dot_l > 0.0, lobe, 0.0) if gate else lobe
 
 
-def _conventions(scene) -> Conventions:
-    """The scene's conventions block; none is SCENE.md's."""
-    return scene.conventions or Conventions()
-
-
 def direct(scene, n, l, v, idif, ispec, albedo=None) -> np.ndarray:
     """One light's reflected colour before f_a·f_spot, per the scene's lighting model.
     ``albedo``: k_d per point (a diffuse texture's texels times k_d), else k_d."""
@@ -90,7 +85,7 @@ def direct(scene, n, l, v, idif, ispec, albedo=None) -> np.ndarray:
     cos = np.maximum(n_dot_l, 0.0)[..., None]
     model = scene.lighting
     if model in ("lambert", "phong", "blinn_phong"):
-        spec = specular(model, n, l, v, mat.shininess, _conventions(scene).specular_gate)
+        spec = specular(model, n, l, v, mat.shininess, conventions_of(scene).specular_gate)
         return kd * idif * cos + ks * ispec * spec[..., None]
     if model in ("normalized_phong", "normalized_blinn_phong"):
         lobe = (phong_lobe if model == "normalized_phong" else blinn_lobe)(n, l, v, mat.shininess)
@@ -114,7 +109,7 @@ def shade(scene, p: np.ndarray, n: np.ndarray, albedo: np.ndarray | None = None,
         kd = np.asarray(mat.diffuse, dtype=np.float64) if albedo is None else albedo
         return np.clip(np.broadcast_to(kd, p.shape).copy(), 0.0, 1.0)
     ka = np.asarray(mat.ambient, dtype=np.float64)
-    conv = _conventions(scene)
+    conv = conventions_of(scene)
     v = _unit(np.asarray(scene.camera.eye, dtype=np.float64) - p)
     total = np.zeros(p.shape[:-1] + (3,))
     for light in scene.lights:

@@ -25,13 +25,14 @@ from server.scene.schema import (
     AssetMesh,
     PHYSICAL_MODELS,
     Cel,
-    Conventions,
+    DEFAULT_CONVENTIONS,
     DirectionalLight,
     Material,
     Output,
     PointLight,
     Scene,
     SpotLight,
+    conventions_of,
     default_attenuation,
 )
 
@@ -245,7 +246,7 @@ def resolve_lights(scene: Scene) -> list:
     intensity (``default_intensity``).  A falloff of the lecture's form is no falloff field
     (one scene, one program)."""
     physical = scene.lighting in PHYSICAL_MODELS
-    clamp = (scene.conventions or Conventions()).clamp_attenuation
+    clamp = conventions_of(scene).clamp_attenuation
     out = []
     for light in scene.lights:
         positional = isinstance(light, (PointLight, SpotLight))
@@ -271,7 +272,7 @@ def canonical(scene: Scene) -> Scene:
     """Defaults filled and presets resolved: two scenes that render alike compare equal."""
     material = resolve_material(scene.material)
     # SCENE.md's own conventions, spelled out or not, are one scene (one ETag, one program).
-    conventions = None if scene.conventions == Conventions() else scene.conventions
+    conventions = None if scene.conventions == DEFAULT_CONVENTIONS else scene.conventions
     # Likewise SCENE.md's output (no exposure, no curve) spelled out.
     output = None if scene.output == Output() else scene.output
     return scene.model_copy(

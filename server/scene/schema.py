@@ -457,7 +457,10 @@ def _student_source(v: str | None, info: ValidationInfo) -> str | None:
     return v
 
 
+# Whose names a student's shader may use; each has its module in server/shading/dialects/,
+# whose registry checks it names these, in this order.  A shader that names none uses ours.
 DIALECTS = ("shadeplay", "learnopengl", "glsl_cookbook", "webgl", "threejs")
+DEFAULT_DIALECT = DIALECTS[0]
 MAX_CUSTOM_UNIFORMS = 64
 # A uniform's name as a program lists it: a GLSL identifier, with array indices and struct
 # fields (``lights[0].position``).
@@ -520,7 +523,7 @@ class Shader(Strict):
     vertex: str | None = None
     fragment: str | None = None
     dialect: Literal[DIALECTS] = Field(
-        "shadeplay", description="whose names the shader uses: ours, or a tutorial family's"
+        DEFAULT_DIALECT, description="whose names the shader uses: ours, or a tutorial family's"
     )
     uniforms: dict[UniformName, UniformValue] | None = Field(
         None, max_length=MAX_CUSTOM_UNIFORMS,
@@ -533,7 +536,7 @@ class Shader(Strict):
     def _at_least_one(self) -> "Shader":
         if self.vertex is None and self.fragment is None:
             raise ValueError("give a vertex or a fragment shader (or both)")
-        if self.fragment is None and self.dialect != "shadeplay":
+        if self.fragment is None and self.dialect != DEFAULT_DIALECT:
             # The built-in fragment stage reads shadeplay's names, not the dialect's.
             raise ValueError(
                 f'dialect "{self.dialect}" needs your fragment shader too: the built-in fragment stage '
@@ -554,6 +557,15 @@ class Conventions(Strict):
         False, description="ambient is dimmed by f_spot · f_a as well (LearnOpenGL's point and spot lights)"
     )
     clamp_attenuation: bool = Field(True, description="f_a = min(1 / (c1 + c2·d + c3·d²), 1); false drops the min")
+
+
+# SCENE.md's conventions: what a scene without a ``conventions`` block gets.
+DEFAULT_CONVENTIONS = Conventions()
+
+
+def conventions_of(scene: "Scene") -> Conventions:
+    """The scene's conventions, SCENE.md's where it gives none."""
+    return DEFAULT_CONVENTIONS if scene.conventions is None else scene.conventions
 
 
 # --- quality knobs ---------------------------------------------------------------

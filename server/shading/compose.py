@@ -18,7 +18,7 @@ from pathlib import Path
 
 from server.config import Settings
 from server.shading.declarations import Version, parse, version_of
-from server.shading.dialects import Dialect, dialect
+from server.shading.dialects import DEFAULT, Dialect
 from server.shading.features import ProgramKey, Stage
 
 GLSL_VERSION = "#version 410 core"
@@ -88,11 +88,10 @@ def student_version(source: str, d: Dialect) -> Version:
     return version_of(source) or (Version(100, "es", 0) if d.es else Version(410, "core", 0))
 
 
-def student_stage(source: str, stage: Stage = "fragment", dialect_name: str = "shadeplay") -> ComposedShader:
+def student_stage(source: str, stage: Stage = "fragment", d: Dialect = DEFAULT) -> ComposedShader:
     """A student's source runs as written.  Without a #version line it gets the dialect's
     (blank lines and comments may come before one), and a dialect's prelude (three.js's
     declarations) goes after it; `#line` keeps every line number the student's own."""
-    d = dialect(dialect_name)
     own = version_of(source)
     declared = {decl.name for decl in parse(source).globals}
     prelude = [p for p in d.prelude.get(stage, ()) if p.rstrip(";").split()[-1] not in declared]
@@ -123,7 +122,7 @@ def _to_300es(line: str) -> str:
 def _dialect_vertex(key: ProgramKey) -> ComposedShader:
     """A dialect's built-in vertex stage, in the language version of the student's fragment
     stage (ES stages link only with the same version)."""
-    d = dialect(key.dialect)
+    d = key.dialect_entry
     version = student_version(key.custom_source("fragment"), d)
     text = _read(d.vertex)
     if version.es and version.number >= 300:
@@ -136,8 +135,8 @@ def _dialect_vertex(key: ProgramKey) -> ComposedShader:
 def compose(key: ProgramKey, stage: Stage) -> ComposedShader:
     custom = key.custom_source(stage)
     if custom is not None:
-        return student_stage(custom, stage, key.dialect)
-    if key.dialect != "shadeplay" and stage == "vertex":
+        return student_stage(custom, stage, key.dialect_entry)
+    if stage == "vertex" and key.dialect_entry.supplies_vertex_stage:
         return _dialect_vertex(key)
     template = key.templates[0] if stage == "vertex" else key.templates[1]
     composer = _Composer(key, stage)

@@ -6,15 +6,21 @@ Two scenes with the same :class:`FeatureKey` run the same GLSL; everything else 
 chunk file a key needs there, or none.  The composed source thus holds only what the scene
 needs (three.js's ``USE_*`` prefix, done by omission instead of ``#ifdef``), and ``defines()``
 emits only what a chunk reads (the light counts, ``CEL_GRADIENT``).
+
+The other programs' keys live here too (the uber-shader's in server/shading/uber.py): the
+bake's and the GLSL harness's (FeatureKeys with a rule or templates of their own), and the
+fixed programs' (the cel outline, the skybox, image-based lighting's prefilter).
 """
 
 from __future__ import annotations
 
 import hashlib
-from dataclasses import asdict, dataclass
+from dataclasses import asdict, dataclass, fields
 from typing import Any, Callable, ClassVar, Literal, Mapping, Protocol, runtime_checkable
 
-from server.scene.schema import Attenuation, Conventions, DirectionalLight, PointLight, Scene, SpotLight
+from server.scene.schema import Attenuation, DirectionalLight, PointLight, Scene, SpotLight, conventions_of
+from server.shading.dialects import DEFAULT as DEFAULT_DIALECT
+from server.shading.dialects import Dialect, dialect
 
 Stage = Literal["vertex", "fragment"]
 Define = tuple[str, "str | None"]  # (name, value); None: ``#define NAME`` alone
@@ -24,7 +30,8 @@ Define = tuple[str, "str | None"]  # (name, value); None: ``#define NAME`` alone
 class ProgramKey(Protocol):
     """What ``compose()`` and ``ProgramCache`` need of a program's key.  It is hashable (the
     caches' key) and says: its two template files (vertex, fragment), whose names a student's
-    stages use (``dialect``), a student's own source for a stage (None: the built-in one),
+    stages use (``dialect``, the name; ``dialect_entry``, the registry's entry for it,
+    resolved once with the key), a student's own source for a stage (None: the built-in one),
     the ``#define``s of its prologue, the chunk an ``#include <name>`` means, and itself as
     JSON (responses show it)."""
 
@@ -33,6 +40,9 @@ class ProgramKey(Protocol):
 
     @property
     def dialect(self) -> str: ...
+
+    @property
+    def dialect_entry(self) -> Dialect: ...
 
     @property
     def custom(self) -> bool: ...
@@ -176,8 +186,9 @@ class FeatureKey(_Slotted):
     custom_vertex: str | None = None
     custom_fragment: str | None = None
     # Whose names a student's shader uses (docs/shader-interface.md); the built-in stage
-    # beside it is that dialect's.
-    dialect: str = "shadeplay"
+    # beside it is that dialect's.  The name: the key's hash and JSON; ``dialect_entry`` is
+    # the registry's Dialect for it, looked up once, when the key is made.
+    dialect: str = DEFAULT_DIALECT.name
     # Conventions (docs/conventions.md), SCENE.md's unless the scene's ``conventions`` says
     # otherwise.  Each is set only where it changes what a pixel can be, so a scene that does
     # not use one composes no code for it: no highlight where N.L <= 0 (phong, blinn_phong;
@@ -199,6 +210,10 @@ class FeatureKey(_Slotted):
     templates = ("mesh.vert", "mesh.frag")
     slots = SLOTS
 
+    def __post_init__(self) -> None:
+        # Not a field: equality, the hash and to_dict() see the name only.
+        object.__setattr__(self, "dialect_entry", dialect(self.dialect))
+
     @classmethod
     def of(cls, scene: Scene) -> "FeatureKey":
         # Unlit scenes draw no light: none is declared, uploaded or looped over.
@@ -206,7 +221,7 @@ class FeatureKey(_Slotted):
         m, env = scene.material, scene.environment
         positional = [l for l in lights if isinstance(l, (PointLight, SpotLight))]
         spots = [l for l in lights if isinstance(l, SpotLight)]
-        conv = scene.conventions or Conventions()
+        conv = conventions_of(scene)
         formed = [l for l in positional if l.falloff is not None and l.falloff.form != "lecture"]
         attenuates = any(not _constant_one(l.attenuation, conv.clamp_attenuation) for l in positional if l not in formed)
         distance_dimmed = attenuates or bool(formed)
@@ -227,7 +242,7 @@ class FeatureKey(_Slotted):
             skybox=env is not None and env.skybox,
             custom_vertex=scene.shader.vertex if scene.shader else None,
             custom_fragment=scene.shader.fragment if scene.shader else None,
-            dialect=scene.shader.dialect if scene.shader else "shadeplay",
+            dialect=scene.shader.dialect if scene.shader else DEFAULT_DIALECT.name,
             specular_gate=conv.specular_gate or scene.lighting not in ("phong", "blinn_phong"),
             attenuate_ambient=conv.attenuate_ambient and bool(spots or (positional and distance_dimmed)),
             clamp_attenuation=conv.clamp_attenuation or not attenuates,
@@ -301,13 +316,14 @@ def _output_mode(scene: Scene, surface: bool = True) -> str:
     return out.transform
 
 
-class _FixedProgram(_Slotted):
+class FixedProgram(_Slotted):
     """A program with no features: its templates, no defines, every include as named (unless
     a subclass's ``slots`` say otherwise), no student stage."""
 
     templates: tuple[str, str] = ("", "")
     name = ""
-    dialect = "shadeplay"
+    dialect = DEFAULT_DIALECT.name
+    dialect_entry = DEFAULT_DIALECT
     custom = False
 
     def custom_source(self, stage: Stage) -> str | None:
@@ -321,7 +337,7 @@ class _FixedProgram(_Slotted):
 
 
 @dataclass(frozen=True)
-class OutlineKey(_FixedProgram):
+class OutlineKey(FixedProgram):
     """The cel outline's own small program (shaders/outline.*)."""
 
     templates = ("outline.vert", "outline.frag")
@@ -329,7 +345,7 @@ class OutlineKey(_FixedProgram):
 
 
 @dataclass(frozen=True)
-class SkyboxKey(_FixedProgram):
+class SkyboxKey(FixedProgram):
     """The skybox's own program (shaders/skybox.*); the sky is a radiance like the surface's,
     so it goes through the scene's output transform too (``output`` as in FeatureKey, in the
     fragment stage, with no image-based lighting to clamp after)."""
@@ -349,3 +365,52 @@ def skybox_key(scene: Scene) -> SkyboxKey:
     """The skybox's program for a scene: its output transform, unlit scenes' too (the sky of a
     baked scene is drawn live)."""
     return SkyboxKey(output=_output_mode(scene, surface=False))
+
+
+@dataclass(frozen=True)
+class PrefilterKey(FixedProgram):
+    """Image-based lighting's prefilter, which renders a cubemap's glossy levels
+    (shaders/ibl_prefilter.*; server/gpu/ibl.py)."""
+
+    templates = ("ibl_prefilter.vert", "ibl_prefilter.frag")
+    name = "ibl_prefilter"
+
+
+@dataclass(frozen=True)
+class BakeKey(FeatureKey):
+    """A scene's program with its vertex stage in UV space (server/gpu/bake.py)."""
+
+    def chunk_for(self, name: str, stage: Stage) -> str | None:
+        if name == "shading_vertex":
+            return "shading_bake_vertex"
+        return super().chunk_for(name, stage)
+
+
+def bake_key(scene: Scene) -> BakeKey:
+    """Per fragment whatever the scene's shading, with UVs; the outline and skybox are
+    passes of the view, not of the surface, and stay out."""
+    base = FeatureKey.of(scene)
+    values = {f.name: getattr(base, f.name) for f in fields(base)}
+    return BakeKey(**values | {"shading": "phong", "uv": True, "outline": False, "skybox": False})
+
+
+# The chunk functions the GLSL unit-test harness runs (server/gpu/harness.py).
+HARNESS_FUNCTIONS = ("reflect", "distance_factor", "spot", "numerics")
+
+
+@dataclass(frozen=True)
+class HarnessKey(FeatureKey):
+    """A FeatureKey whose templates are the harness's; ``function`` picks what is tested."""
+
+    function: str = "reflect"
+    templates = ("harness.vert", "harness.frag")
+
+    def defines(self) -> list[Define]:
+        return super().defines() + [(f"HARNESS_{self.function.upper()}", None)]
+
+
+def harness_key(lighting: str, function: str) -> HarnessKey:
+    return HarnessKey(
+        shading="phong", lighting=lighting, space="eye",
+        directional_lights=0, point_lights=0, spot_lights=1, attenuates=True, function=function,
+    )

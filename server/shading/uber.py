@@ -10,7 +10,7 @@ from __future__ import annotations
 
 from dataclasses import dataclass
 
-from server.shading.features import Define, FeatureKey, _FixedProgram
+from server.shading.features import Define, FeatureKey, FixedProgram
 
 # The schema allows 8 lights in all, so each kind's array must hold 8.
 MAX_LIGHTS_PER_KIND = 8
@@ -26,7 +26,7 @@ CONVENTION_CHUNKS = ("light_spot_soft_edge_pars", "light_spot_soft_edge")
 
 
 @dataclass(frozen=True)
-class UberKey(_FixedProgram):
+class UberKey(FixedProgram):
     templates = ("uber.vert", "uber.frag")
     name = "uber"
     # Every other include is its own file.  uber.frag includes both glossy modes itself, under

@@ -6,9 +6,8 @@ from __future__ import annotations
 
 import pytest
 
-from server.gpu.ibl import PrefilterKey
 from server.shading.compose import program_source, shader_dir
-from server.shading.features import FeatureKey, skybox_key
+from server.shading.features import FeatureKey, PrefilterKey, skybox_key
 from tests.support import scene
 
 ENV = {"cubemap": "builtin:sky", "skybox": True, "reflect": {}}

@@ -6,9 +6,8 @@ import re
 
 import pytest
 
-from server.gpu.bake import bake_key
 from server.shading.compose import GLSL_VERSION, program_source, shader_dir
-from server.shading.features import FeatureKey
+from server.shading.features import FeatureKey, bake_key
 from server.shading.uber import UBER
 from tests.support import scene
 

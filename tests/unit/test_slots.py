@@ -12,11 +12,11 @@ from dataclasses import fields
 import pytest
 
 from server.errors import ShadeplayError
-from server.gpu.bake import bake_key
-from server.gpu.harness import FUNCTIONS, harness_key
-from server.gpu.ibl import PrefilterKey
 from server.shading.compose import program_source, shader_dir
-from server.shading.features import OUTPUT_SLOTS, SLOTS, FeatureKey, OutlineKey, ProgramKey, SkyboxKey
+from server.shading.features import HARNESS_FUNCTIONS as FUNCTIONS
+from server.shading.features import (
+    OUTPUT_SLOTS, SLOTS, FeatureKey, OutlineKey, PrefilterKey, ProgramKey, SkyboxKey, bake_key, harness_key,
+)
 from server.shading.uber import UBER
 from tests.support import scene
 
