@@ -120,6 +120,34 @@ export class SceneSchema {
     return this.defaults(branch, { primitive });
   }
 
+  // What the server owns beyond the scene's JSON Schema, in its "x-shadeplay" block: the
+  // physically based models (whose unset attenuation is the inverse square and whose unset
+  // colours get the server's default intensity, docs/models.md) and the conventions' defaults.
+  extension() {
+    const x = this.json["x-shadeplay"];
+    if (!x) throw new Error("GET /v1/schema has no x-shadeplay block (the server is older than the playground)");
+    return x;
+  }
+
+  physicalModels() {
+    return [...this.extension().physical_models];
+  }
+
+  isPhysical(lighting) {
+    return this.extension().physical_models.includes(lighting);
+  }
+
+  // The attenuation (c1, c2, c3) a physically based model gives a point or spot light that sets none.
+  physicalDefaultAttenuation() {
+    return { ...this.extension().physical_default_attenuation };
+  }
+
+  // The conventions a scene renders with: its own, the server's default for each it leaves out.
+  conventions(scene) {
+    const own = Object.entries((scene && scene.conventions) || {}).filter(([, v]) => v != null);
+    return { ...this.extension().conventions, ...Object.fromEntries(own) };
+  }
+
   // The scene a student starts from: the schema's defaults.  The schema has no default for
   // `mesh` and `lights` (the server fills them from factories): the mesh is the primitive
   // whose tag has a default, and the lights are one point light (SCENE.md's), unless the
@@ -151,10 +179,3 @@ export class SceneSchema {
     return Object.fromEntries([...order.filter((k) => k in scene).map((k) => [k, scene[k]]), ...Object.entries(scene).filter(([k]) => !order.includes(k))]);
   }
 }
-
-// The models whose point and spot lights, when they set no attenuation, fall off with the
-// inverse square, and whose lights that set no colour get the server's default intensity
-// (docs/models.md, "Radiometry and units", "Default intensities").  The schema does not say
-// this, so it is stated here once.
-export const PHYSICAL_MODELS = ["normalized_phong", "normalized_blinn_phong", "ggx"];
-export const INVERSE_SQUARE = { constant: 0, linear: 0, quadratic: 1 };

@@ -1,0 +1,112 @@
+"""The scene's controls in a real browser: each edit reaches the JSON, the URL and the image;
+each light type shows its fields; the plots and the schema's enums."""
+
+from __future__ import annotations
+
+import json
+import time
+
+from tests.browser.playground import (
+    ARTIFACTS,
+    applied_scene,
+    field,
+    image_digest,
+    image_stats,
+    wait_applied,
+    wait_full,
+)
+
+
+def test_moving_the_shininess_slider_changes_pixels_and_json(page):
+    before = image_digest(page)
+    applied = page.evaluate("() => window.__playground.applied")
+    slider = field(page, "material.shininess").locator("input[type=range]")
+    t0 = time.perf_counter()
+    slider.fill("20")
+    page.wait_for_function(f"() => window.__playground.applied > {applied}")
+    latency_ms = (time.perf_counter() - t0) * 1e3
+    print(f"slider to new picture: {latency_ms:.0f} ms")
+    (ARTIFACTS / "slider-latency.txt").parent.mkdir(parents=True, exist_ok=True)
+    (ARTIFACTS / "slider-latency.txt").write_text(f"{latency_ms:.0f} ms\n")
+    assert applied_scene(page)["material"]["shininess"] == 20
+    assert json.loads(page.input_value("#scene"))["material"]["shininess"] == 20
+    assert image_digest(page) != before  # the pixels changed, not just the state
+
+
+def test_switching_a_lights_type_swaps_its_fields(page):
+    light = 'fieldset:has(> legend:text-matches("Light 1"))'
+    assert page.locator(f"{light} >> text=c1 (constant)").count() == 1
+    page.select_option('#controls .field[data-loc="lights.0.type"] select', "spot")
+    wait_applied(page, "s.lights[0].type === 'spot'")
+    assert page.locator(f"{light} >> text=Cutoff").count() == 1
+    page.select_option('#controls .field[data-loc="lights.0.type"] select', "directional")
+    wait_applied(page, "s.lights[0].type === 'directional'")
+    assert page.locator(f"{light} >> text=c1 (constant)").count() == 0
+    assert page.locator(f"{light} >> text=Cutoff").count() == 0
+    assert page.locator(f"{light} >> text=Position").count() == 0
+
+
+def test_a_control_updates_json_url_and_image(page):
+    box = field(page, "material.shininess").locator("input[type=number]")
+    box.fill("37")
+    wait_applied(page, "s.material.shininess === 37")
+    assert json.loads(page.input_value("#scene"))["material"]["shininess"] == 37
+    assert "shininess%22%3A37" in page.url
+
+
+def test_each_light_type_shows_only_its_fields(page):
+    page.select_option("#add-light-type", "directional")
+    page.click("#add-light")
+    page.select_option("#add-light-type", "spot")
+    page.click("#add-light")
+    wait_applied(page, "s.lights.length === 3")
+    directional = page.locator("fieldset:has(> legend:text('Light 2: directional'))")
+    spot = page.locator("fieldset:has(> legend:text('Light 3: spot'))")
+    assert directional.locator("text=c1 (constant)").count() == 0 and directional.locator("text=Cutoff").count() == 0
+    assert spot.locator("text=Cutoff").count() == 1 and spot.locator("text=c1 (constant)").count() == 1
+    assert spot.locator("canvas.spot-plot").count() == 1 and directional.locator("canvas").count() == 0
+    page.click("text=Remove light 2")
+    wait_applied(page, "s.lights.length === 2 && s.lights[1].type === 'spot'")
+
+
+def test_attenuation_plot_follows_the_constants(page):
+    canvas = "#controls canvas.attenuation-plot"
+    before = page.eval_on_selector(canvas, "c => c.toDataURL()")
+    field(page, "lights.0.attenuation.quadratic").locator("input").fill("0.5")
+    wait_applied(page, "s.lights[0].attenuation?.quadratic === 0.5")
+    after = page.eval_on_selector(canvas, "c => c.toDataURL()")
+    assert before != after
+
+
+def test_editing_the_json_updates_the_controls(page):
+    scene = json.loads(page.input_value("#scene"))
+    scene["material"]["shininess"] = 12
+    page.fill("#scene", json.dumps(scene))
+    wait_applied(page, "s.material.shininess === 12")
+    assert field(page, "material.shininess").locator("input[type=number]").input_value() == "12"
+
+
+def test_exposure_and_transform_come_from_the_schema_and_change_the_image(page):
+    schema = page.evaluate("async () => (await (await fetch('/v1/schema')).json())")
+    enum = schema["$defs"]["Output"]["properties"]["transform"]["enum"]
+    options = field(page, "output.transform").locator("option").all_inner_texts()
+    assert options == enum == ["none", "srgb", "aces"]
+    before = image_stats(page)
+    page.select_option('#controls .field[data-loc="output.transform"] select', "srgb")
+    scene = wait_full(page, "s.output && s.output.transform === 'srgb'")
+    assert scene["output"]["transform"] == "srgb" and image_stats(page)["v"] > before["v"]  # the encoding brightens
+    field(page, "output.exposure").locator("input[type=number]").fill("-2")
+    wait_full(page, "s.output && s.output.exposure === -2")
+    assert image_stats(page)["v"] < before["v"]
+
+
+def test_spot_plot_has_ticks_and_a_cutoff_marker(page):
+    page.select_option('#controls .field[data-loc="lights.0.type"] select', "spot")
+    wait_full(page, "s.lights[0].type === 'spot'")
+    plot = "#controls canvas.spot-plot"
+    assert page.get_attribute(plot, "data-ticks") == "0,30,60,90"
+    assert float(page.get_attribute(plot, "data-marker")) == 30
+    field(page, "lights.0.cutoff_deg").locator("input[type=number]").fill("12.5")
+    wait_full(page, "s.lights[0].cutoff_deg === 12.5")
+    assert float(page.get_attribute(plot, "data-marker")) == 12.5
+    assert float(page.get_attribute(plot, "data-object")) == 0  # the default spot points at the sphere
