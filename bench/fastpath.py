@@ -1,4 +1,4 @@
-"""The fast path's targets, side by side in one run (docs/benchmarks.md, issue 16).
+"""The fast path's targets, side by side in one run (docs/benchmarks.md).
 
     .venv/bin/python -m bench.fastpath [--rounds 5] [--repeats 10] [--side 512] [--json out.json] [--smoke]
 

@@ -15,7 +15,7 @@ so that the figures are the page's own:
 * transport: the round trip the page saw minus the server's own time (Server-Timing), the
   cost of fetch per render.
 
-Targets (issue 15): ≥ 15 images/s, p50 ≤ 100 ms, p95 ≤ 200 ms, release to full ≤ 300 ms.
+Targets: ≥ 15 images/s, p50 ≤ 100 ms, p95 ≤ 200 ms, release to full ≤ 300 ms.
 ``--smoke``: one run of 0.5 s gestures after a 0.3 s warm-up.
 """
 

@@ -9,7 +9,7 @@ covers take the colour of the nearest covered one (a gutter), so that bilinear f
 and mipmaps at the UV seams do not bleed the background in.  A render of the baked scene
 (lighting "unlit", the map as diffuse map) is then one texture lookup per pixel.
 
-Decision (issue 18.3): the bake draws on the renderer's GPU resources (server/gpu/
+Decision: the bake draws on the renderer's GPU resources (server/gpu/
 resources.py: programs, meshes, vertex arrays) and binds the scene as the render does
 (server/gpu/binding.py), through their public methods.  It returns the pixels and stores
 nothing: the caller stores the map as an asset (the API, server/api/bake.py; the trade-off
