@@ -13,7 +13,7 @@ def main(argv: list[str] | None = None) -> int:
     argv = list(sys.argv[1:] if argv is None else argv)
     command = argv.pop(0) if argv and argv[0] in ("serve", "schema", "worker", "tradeoff") else "serve"
     if command == "tradeoff":
-        from server.quality.cli import tradeoff_main
+        from server.render.tradeoff_cli import tradeoff_main
 
         return tradeoff_main(argv)
     if command == "schema":
@@ -31,7 +31,7 @@ def main(argv: list[str] | None = None) -> int:
             print("python -m server worker needs SHADEPLAY_REDIS_URL", file=sys.stderr)
             return 2
         from server.jobs.rq import ConfigurationError
-        from server.jobs.tasks import work
+        from server.render.queue_worker import work
 
         try:
             return work(defaults)

@@ -30,6 +30,8 @@ from dataclasses import dataclass, field
 from typing import Any
 
 from server.errors import ShadeplayError
+from server.quality.grading import overlay
+from server.scene.parse import parse_scene, scene_hash
 
 # --- coefficients: ms on the measuring machine (2 cores shared with other work, llvmpipe),
 # fitted to 15 cases each rendered once on a fresh pool of 2 render processes, as deployed
@@ -293,9 +295,6 @@ def admit_grade(req: dict, settings, speed: Speed, assets=None) -> None:
     """A grade (server.quality.grading.check_request's dict), before anything is queued:
     each pair within one render timeout and, for a synchronous grade, all pairs within the
     long request timeout.  Scenes that do not parse are left to grade() (a failed entry)."""
-    from server.quality.grading import overlay
-    from server.scene.parse import parse_scene, scene_hash
-
     ref_spec, costs, seen = req["reference"], [], set()
     for index, base in enumerate(req["scenes"]):
         prefix = ("scenes", index)

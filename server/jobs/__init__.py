@@ -10,7 +10,7 @@ routes as a dependency (``server/api/deps.py``: ``JobsDep``), so no route asks:
   share the file (the claim is atomic; a dead replica's jobs are taken over).
 * ``server/jobs/rq.py`` (``SHADEPLAY_REDIS_URL``): jobs and batch renders on a Redis queue
   (RQ, JSON only: no pickles), run by ``python -m server worker`` processes on any number of
-  machines (their side: ``server/jobs/tasks.py``).  Every Redis call runs on the backend's
+  machines (their side: ``server/render/queue_worker.py``).  Every Redis call runs on the backend's
   own threads, never on the event loop.
 """
 

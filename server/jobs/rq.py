@@ -9,7 +9,7 @@ work here is blocking GL calls.
 What travels through Redis is JSON and nothing else (RQ's ``JSONSerializer`` for job data,
 meta and results; a PNG as base64): RQ's default, pickle, would let anyone who can write
 to Redis run code in every worker.  A worker also runs only the two task functions of
-``server/jobs/tasks.py`` on one JSON object each, and refuses anything else
+``server/render/queue_worker.py`` on one JSON object each, and refuses anything else
 (:class:`ShadeplayJob`).  Redis itself needs a password (an ACL user, docker/redis-start.sh).
 
 This module is the web process's side (and the classes both sides share); it never imports
@@ -47,8 +47,8 @@ log = logging.getLogger("shadeplay.jobs")
 
 GRADE_QUEUE = "shadeplay-grade"
 RENDER_QUEUE = "shadeplay-render"
-GRADE_TASK = "server.jobs.tasks.grade"
-RENDER_TASK = "server.jobs.tasks.render_png"
+GRADE_TASK = "server.render.queue_worker.grade"
+RENDER_TASK = "server.render.queue_worker.render_png"
 TASKS = frozenset({GRADE_TASK, RENDER_TASK})
 RESULT_TTL_S = 7 * 24 * 3600
 GRADE_TIMEOUT_S = 3600
@@ -190,7 +190,7 @@ STATUS = {"queued": "queued", "deferred": "queued", "scheduled": "queued", "star
 
 class RqJobs:
     """The Jobs protocol (server/jobs/__init__.py) on Redis; the work is done by
-    ``python -m server worker`` (server/jobs/tasks.py)."""
+    ``python -m server worker`` (server/render/queue_worker.py)."""
 
     name = "redis"
 

@@ -19,13 +19,10 @@ import asyncio
 import copy
 import math
 import sys
-from typing import Any, Awaitable, Callable, Protocol
+from typing import Any, Callable, Protocol
 
-import numpy as np
-
-from server.encode import decode_png
 from server.errors import RenderFailed, ShadeplayError, invalid, is_int, public_message
-from server.quality.metrics import METRICS, compare, identical, passes, reason
+from server.quality.metrics import METRICS
 from server.scene.parse import asset_meta, parse_scene, scene_hash
 
 MAX_SCENES = 32
@@ -102,45 +99,12 @@ def check_request(body: Any, max_scenes: int = MAX_SCENES) -> dict:
             "threshold": threshold, "tolerance": tolerance, "async": run_async}
 
 
-RenderFn = Callable[[Any], Awaitable[bytes]]
-
-
 class PairGrader(Protocol):
-    """What renders and compares a pair where the render processes are (RenderService)."""
+    """What renders and compares a pair where the renderer is: RenderService (on a render
+    process), or the queue worker's PngPairs (server/render/grading.py).  A pair is
+    server/protocol.py's GradePair as a dict."""
 
     async def grade_pair(self, pair: dict) -> dict: ...
-
-
-def evaluate_pair(reference: Callable[[], np.ndarray], submission: Callable[[], np.ndarray] | None, pair: dict) -> dict:
-    """One scene's grade from its two images: ``submission`` None means the submission's
-    scene is the reference's (the same canonical JSON), so its render is the same image.
-    Errors are the entry's, as grade() reports them."""
-    metric, threshold, tolerance = pair["metric"], pair["threshold"], pair["tolerance"]
-    try:
-        ref = reference()
-    except ShadeplayError as exc:
-        return {"passed": False, "error": exc.to_dict(), "reason": f"the reference could not be rendered: {exc.message}"}
-    try:
-        sub = ref if submission is None else submission()
-    except ShadeplayError as exc:
-        return {"passed": False, "error": exc.to_dict(), "reason": exc.message}
-    if ref.shape != sub.shape:
-        msg = f"the reference image is {ref.shape[1]}×{ref.shape[0]}, the render {sub.shape[1]}×{sub.shape[0]}"
-        return {"passed": False, "error": {"type": "size_mismatch", "message": msg}, "reason": msg}
-    c = identical(ref.shape) if sub is ref or np.array_equal(ref, sub) else compare(ref, sub, tolerance)
-    ok = passes(metric, getattr(c, metric), threshold)
-    return {"passed": ok, **c.scores(), "heatmap": c.heatmap_data_url(),
-            "reason": None if ok else reason(metric, c, threshold, tolerance)}
-
-
-def grade_pair(render_pixels: Callable[[Any], np.ndarray], assets, pair: dict) -> dict:
-    """In a render process: the pair's images rendered (or the reference image loaded) and
-    compared there, so that the metrics neither run on the web process's event loop nor
-    wait for one another across processes."""
-    ref = pair["reference"]
-    reference = (lambda: assets.image(ref["image"])) if "image" in ref else (lambda: render_pixels(ref["scene"]))
-    sub = pair["submission"]
-    return evaluate_pair(reference, None if sub is None else (lambda: render_pixels(sub)), pair)
 
 
 class NothingGraded(RenderFailed):
@@ -160,13 +124,12 @@ def _not_graded(exc: RenderFailed) -> dict:
 
 
 async def grade(
-    request: dict, render: RenderFn | PairGrader, settings, assets, progress: Callable[[int], None] | None = None,
+    request: dict, render: PairGrader, settings, assets, progress: Callable[[int], None] | None = None,
     concurrency: int = 2,
 ) -> dict:
-    """``render``: a PairGrader (each pair rendered and compared on a render process), or a
-    function scene -> PNG bytes (the pair compared here, on a thread).  Scenes whose pairs
-    are the same (same reference, same submission) are graded once; a submission equal to
-    its reference is rendered once."""
+    """Each pair rendered and compared by ``render``, ``concurrency`` pairs at once.  Scenes
+    whose pairs are the same (same reference, same submission) are graded once; a
+    submission equal to its reference is rendered once."""
     metric, threshold, tolerance = request["metric"], request["threshold"], request["tolerance"]
     ref_spec = request["reference"]
     crash_scenes = set((request.get("debug") or {}).get("crash_scenes") or ())
@@ -201,32 +164,6 @@ async def grade(
             pairs[key]["debug"] = {"crash": True}
         entries.append(key)
 
-    async def local(pair: dict) -> dict:
-        """The pair rendered through ``render`` (PNG bytes) and compared on a thread."""
-        images: dict[str, np.ndarray] = {}
-
-        async def pixels(side: str, spec) -> None:
-            try:
-                if side == "reference" and "image" in spec:
-                    images[side] = assets.image(spec["image"])
-                else:
-                    images[side] = decode_png(await render(spec["scene"] if side == "reference" else spec))
-            except ShadeplayError as exc:
-                images[side] = exc
-
-        def get(side: str):
-            def f():
-                if isinstance(images[side], ShadeplayError):
-                    raise images[side]
-                return images[side]
-            return f
-
-        await pixels("reference", pair["reference"])
-        if pair["submission"] is not None and not isinstance(images["reference"], ShadeplayError):
-            await pixels("submission", pair["submission"])
-        sub = None if pair["submission"] is None else get("submission")
-        return await asyncio.to_thread(evaluate_pair, get("reference"), sub, pair)
-
     gate = asyncio.Semaphore(concurrency)
     finished = sum(isinstance(e, dict) for e in entries)
     weight = {key: entries.count(key) for key in pairs}  # scenes each pair stands for
@@ -235,10 +172,7 @@ async def grade(
         nonlocal finished
         async with gate:  # as many pairs at once as there are render processes
             try:
-                if hasattr(render, "grade_pair"):
-                    result = dict(await render.grade_pair(pairs[key]))
-                else:
-                    result = await local(pairs[key])
+                result = dict(await render.grade_pair(pairs[key]))
                 attempts = result.pop("attempts", 1)  # the pool's: processes the pair was tried on
                 result = {"status": "graded", **result, "attempts": attempts}
             except ShadeplayError as exc:  # the pool's: a timeout (the scene's cost), a full queue

@@ -20,6 +20,8 @@ from functools import lru_cache
 
 import numpy as np
 
+from server.encode import encode_png
+
 PSNR_IDENTICAL_DB = 100.0
 METRICS = ("flip", "psnr", "max_abs", "ssim")
 # Which way each metric passes: FLIP and max_abs at or below, PSNR and SSIM at or above.
@@ -77,8 +79,6 @@ def compare(reference: np.ndarray, test: np.ndarray, tolerance: int = 2) -> Comp
 
 def _heatmap(error_map: np.ndarray) -> bytes:
     """FLIP's colour-mapped error map as an 8-bit PNG (the service's encoder)."""
-    from server.encode import encode_png
-
     return encode_png(np.ascontiguousarray(np.clip(error_map[..., :3] * 255.0 + 0.5, 0, 255).astype(np.uint8)))
 
 

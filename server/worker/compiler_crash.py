@@ -12,6 +12,7 @@ from __future__ import annotations
 import re
 
 from server.errors import ShadeplayError
+from server.protocol import Job
 
 STAGES = ("vertex", "fragment")
 # GLSL's operators, one match per operator token (&&, <=, += ... count once).
@@ -34,19 +35,13 @@ def student_sources(scene) -> dict[str, str]:
     return {stage: get(stage) for stage in STAGES if get(stage)}
 
 
-def job_sources(message: tuple) -> dict[str, str]:
-    """The student stages of a pool job: a render's scene, or a grade pair's two scenes."""
-    kind = message[0]
-    if kind == "render":
-        return student_sources(message[1])
-    if kind == "grade":
-        pair = message[1]
-        sources: dict[str, str] = {}
-        for scene in ((pair.get("reference") or {}).get("scene"), pair.get("submission")):
-            if scene is not None:
-                sources = student_sources(scene) or sources
-        return sources
-    return {}
+def job_sources(job: Job) -> dict[str, str]:
+    """The student stages of a pool job's scenes (a render's, a grade pair's two), the last
+    scene's that has any."""
+    sources: dict[str, str] = {}
+    for scene in job.scenes():
+        sources = student_sources(scene) or sources
+    return sources
 
 
 def busiest_line(source: str) -> tuple[int, int]:

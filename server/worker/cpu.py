@@ -5,9 +5,11 @@ The event loop only does I/O: a multipart body of 32 MiB, an OBJ parse or a cube
 decode would hold it for seconds, and every route (``/livez`` too) would wait.  Jobs go
 to ``cpu_workers`` spawned processes (``concurrent.futures.ProcessPoolExecutor``); at most
 ``cpu_workers`` run and ``cpu_queue`` wait, and one more is refused at once with 503
-``busy`` and ``Retry-After``.  Only bytes and plain results cross: a job's function is a
-top-level function of a module that never imports GL (server/assets/upload.py), and its
-:class:`ShadeplayError` comes back as data (the exception does not pickle), raised here.
+``busy`` and ``Retry-After``.  Only plain data crosses: a job is one of server/protocol.py's
+``CpuJob`` dataclasses, run in the process by its handler here (:data:`HANDLERS`, over
+server/assets/upload.py, which never imports GL), and its :class:`ShadeplayError` comes
+back as data (the exception does not pickle), raised here.  Adding a kind is one
+dataclass there and one handler here.
 
 A process that dies (killed, out of memory in the kernel's eyes) breaks the executor:
 a fresh one replaces it, and the jobs it held get 503 ``worker_lost`` to retry — a death
@@ -21,13 +23,17 @@ import asyncio
 import logging
 import multiprocessing as mp
 import os
+import resource
 import time
 from concurrent.futures import Future, ProcessPoolExecutor
 from concurrent.futures.process import BrokenProcessPool
-from typing import Any, Callable
+from typing import Any, Callable, TypeVar
 
+from server.assets.upload import ingest_upload, store_image
 from server.errors import ShadeplayError
+from server.logs import configure_logging
 from server.metrics import Metrics
+from server.protocol import CpuJob, IngestUpload, StoreImage
 
 log = logging.getLogger("shadeplay.cpu")
 
@@ -37,26 +43,45 @@ MiB = 1024 * 1024
 
 def _init(memory_mb: int | None, log_format: str, log_level: str) -> None:
     """Each pool process: its memory bounded by the kernel, a lower priority, logs as the service's."""
-    from server.logs import configure_logging
-
     configure_logging(log_format, log_level)
     # Below the web process and the renders: a busy pool costs them as little CPU as it can.
     os.nice(10)
     if memory_mb:
-        import resource
-
         limit = memory_mb * MiB
         resource.setrlimit(resource.RLIMIT_AS, (limit, limit))
+
+
+J = TypeVar("J", bound=CpuJob)
+HANDLERS: dict[type[CpuJob], Callable[[Any], Any]] = {}
+
+
+def handles(kind: type[J]) -> Callable[[Callable[[J], Any]], Callable[[J], Any]]:
+    """Registers the decorated function as the handler of ``kind``, run in a pool process."""
+    def register(fn: Callable[[J], Any]) -> Callable[[J], Any]:
+        assert kind not in HANDLERS, f"two handlers for {kind.__name__}"
+        HANDLERS[kind] = fn
+        return fn
+    return register
+
+
+@handles(IngestUpload)
+def _ingest(job: IngestUpload) -> tuple[bool, dict]:
+    return ingest_upload(job.path, job.content_type, job.limits, job.root)
+
+
+@handles(StoreImage)
+def _store_image(job: StoreImage) -> tuple[str, bool, dict, bytes | None]:
+    return store_image(job.root, job.pixels, job.as_png)
 
 
 def _pid() -> int:
     return os.getpid()
 
 
-def _run(fn: Callable, args: tuple) -> tuple:
+def _run(job: CpuJob) -> tuple:
     """In a pool process: ("ok", result) or ("error", the ShadeplayError's fields)."""
     try:
-        return "ok", fn(*args)
+        return "ok", HANDLERS[type(job)](job)
     except ShadeplayError as exc:
         return "error", (exc.type, exc.message, exc.status, exc.loc, exc.errors, exc.headers)
     except MemoryError:
@@ -120,8 +145,8 @@ class CpuPool:
         return ShadeplayError("worker_lost", "the CPU worker handling this request died (not because of what was sent); "
                               "it has been replaced: retry", status=503, headers={"Retry-After": "1"})
 
-    async def run(self, fn: Callable, *args: Any) -> Any:
-        """``fn(*args)`` on a pool process; its ShadeplayError raised here."""
+    async def run(self, job: CpuJob) -> Any:
+        """The job's result, computed on a pool process; its ShadeplayError raised here."""
         if self._executor is None:
             raise ShadeplayError("not_ready", "the service is starting or stopping", status=503, headers={"Retry-After": "1"})
         if self.admitted >= self.workers + self.queue:
@@ -136,7 +161,7 @@ class CpuPool:
             executor = self._executor
             if executor is None:
                 raise ShadeplayError("not_ready", "the service is stopping", status=503, headers={"Retry-After": "1"})
-            future: Future = executor.submit(_run, fn, args)
+            future: Future = executor.submit(_run, job)
         except BrokenProcessPool:
             self._done(t0)
             raise self._lost(executor) from None

@@ -9,7 +9,7 @@ The limits of a render process (docs/reliability.md, "Render processes: memory, 
 and hangs"):
 
 * memory: each process runs under ``config["memory_limit_mb"]`` (its RLIMIT_DATA,
-  server/worker/process.py), and a watchdog thread here samples the RSS of busy processes
+  server/worker/launch.py), and a watchdog thread here samples the RSS of busy processes
   and kills one past the limit.  A job that runs out is a 422 render_memory_exceeded and
   its process is replaced;
 * crashes: a job whose process dies is retried on another process up to ``crash_retries``
@@ -17,6 +17,10 @@ and hangs"):
   retried once, and dying twice is the shader's (422 shader_compiler_crashed);
 * hangs: each process is pinged as a job takes it; one that does not answer within
   ``ping_timeout_s`` is replaced before the job is sent.
+
+Jobs and replies are server/protocol.py's dataclasses.  The pool never imports the render
+side: each process is spawned on server/worker/launch.py's ``render_process``, which
+imports the render side's entry point by its module name in the child only.
 """
 
 from __future__ import annotations
@@ -32,14 +36,19 @@ import signal
 import threading
 import time
 from concurrent.futures import ThreadPoolExecutor
-from dataclasses import dataclass
+from dataclasses import dataclass, replace
 from typing import Any, NoReturn
 
 from server.errors import RenderFailed, ShadeplayError
 from server.lru import LRU
 from server.metrics import Metrics
+from server.protocol import (
+    Bake, BakeResult, Done, Failed, GradePair, Info, Job, MiB, Ping, Ready, Render, RenderResult, Stop, Tradeoff,
+    memory_exceeded,
+)
+from server.scene.schema import Scene
 from server.worker.compiler_crash import compiler_crashed, job_sources
-from server.worker.process import MiB, memory_exceeded, worker_main
+from server.worker.launch import render_process
 
 log = logging.getLogger("shadeplay.pool")
 
@@ -82,7 +91,7 @@ class _Worker:
         self.index = index
         self.conn, child = _MP.Pipe(duplex=True)
         self.process = _MP.Process(
-            target=worker_main, args=(child, config), name=f"shadeplay-render-{index}", daemon=True
+            target=render_process, args=(child, config), name=f"shadeplay-render-{index}", daemon=True
         )
         self.started = time.perf_counter()
         self.process.start()
@@ -106,31 +115,31 @@ class _Worker:
         except (EOFError, OSError):
             self.process.join(5)
             raise RenderFailed(f"a render process ended while starting (exit code {self.process.exitcode})") from None
-        if message[0] != "ready":
-            raise RenderFailed(f"a render process could not create its GL context: {message[1]}")
-        self.info = message[1]
+        if not isinstance(message, Ready):
+            raise RenderFailed(f"a render process could not create its GL context: {message.reason}")
+        self.info = message.info
         self.warmup = self._first("warm-up", WARMUP_SCENE)
         self.calibration = self._first("calibration", CALIBRATION_SCENE)
         return self.info
 
     def _first(self, what: str, scene: dict) -> dict:
         try:
-            reply = self.call(("render", scene, None), STARTUP_TIMEOUT_S)
+            reply = self.call(Render(scene), STARTUP_TIMEOUT_S)
         except (_Gone, _Died, TimeoutError):
-            reply = ("died",)
-        if reply[0] != "ok":
-            raise RenderFailed(f"a new render process failed its {what} render: {reply[:3]}")
-        return {"job_ms": reply[2]["job_ms"], "timings_ms": dict(reply[2]["timings_ms"])}
+            reply = "died"
+        if not isinstance(reply, Done):
+            raise RenderFailed(f"a new render process failed its {what} render: {reply}")
+        return {"job_ms": reply.job_ms, "timings_ms": dict(reply.result.meta["timings_ms"])}
 
-    def _send(self, message: tuple) -> None:
+    def _send(self, job: Job) -> None:
         try:
-            self.conn.send(message)
+            self.conn.send(job)
         except (BrokenPipeError, ConnectionResetError):
             raise _Gone from None  # it died before the job: the job never started
 
     def ping(self, timeout: float) -> None:
-        """A ("pong",) within ``timeout``, else _Hung (or _Gone: it had died)."""
-        self._send(("ping",))
+        """A reply within ``timeout``, else _Hung (or _Gone: it had died)."""
+        self._send(Ping())
         try:
             if not self.conn.poll(timeout):
                 raise _Hung
@@ -138,11 +147,11 @@ class _Worker:
         except (EOFError, OSError):
             raise _Gone from None
 
-    def call(self, message: tuple, timeout: float, ping_s: float | None = None) -> tuple:
+    def call(self, job: Job, timeout: float, ping_s: float | None = None) -> Done | Failed:
         """The job's reply; ``ping_s``: first a ping, so that a hung process never gets it."""
         if ping_s is not None:
             self.ping(ping_s)
-        self._send(message)
+        self._send(job)
         self.peak_data, self.killed_for = 0, None
         self.job += 1
         self.busy = True
@@ -219,21 +228,18 @@ def _sources_key(sources: dict[str, str]) -> str:
     return hashlib.sha256(json.dumps(sources, sort_keys=True).encode()).hexdigest()
 
 
-def _numbered(message: tuple, attempt: int) -> tuple:
+def _numbered(job: Job, attempt: int) -> Job:
     """A render's test hooks (debug) told which attempt this is, for the "crash": N hook."""
-    if message[0] == "render" and len(message) > 2 and message[2]:
-        return (*message[:2], dict(message[2], attempt=attempt), *message[3:])
-    return message
+    if isinstance(job, Render) and job.debug:
+        return replace(job, debug=dict(job.debug, attempt=attempt))
+    return job
 
 
-def _raise(reply: tuple, attempts: int) -> NoReturn:
-    """A render process's ("error", type, message, errors?, loc?, status?) as the project error."""
-    _, etype, message, *extra = reply
-    if etype == "internal_error":
-        raise RenderFailed(message, attempts=attempts)
-    errors = extra[0] if extra else None
-    loc = extra[1] if len(extra) > 1 else None
-    exc = ShadeplayError(etype, message, errors=errors, loc=loc)
+def _raise(reply: Failed, attempts: int) -> NoReturn:
+    """A render process's ``Failed`` as the project error."""
+    if reply.type == "internal_error":
+        raise RenderFailed(reply.message, attempts=attempts)
+    exc = ShadeplayError(reply.type, reply.message, errors=reply.errors, loc=reply.loc)
     exc.attempts = attempts  # read by grading, as a RenderFailed's
     raise exc
 
@@ -379,7 +385,7 @@ class WorkerPool:
                 headers={"Retry-After": str(self._retry_after_s())},
             )
 
-    async def _attempt(self, message: tuple, timeout_s: float) -> tuple[tuple, _Worker, float]:
+    async def _attempt(self, job: Job, timeout_s: float) -> tuple[Done | Failed, _Worker, float]:
         """The job on the next sound idle process: (reply, worker, hand-off time).  A process
         found dead or hung on the way is replaced and the next one taken (the job never
         reached it); raises _Died with the worker when the process died during the job."""
@@ -389,7 +395,7 @@ class WorkerPool:
             t1 = time.perf_counter()
             self.metrics.in_flight.inc()
             worker.wake = self._watchdog.wake if self._watchdog is not None else None
-            call = loop.run_in_executor(self._executor, worker.call, message, timeout_s, self.ping_timeout_s)
+            call = loop.run_in_executor(self._executor, worker.call, job, timeout_s, self.ping_timeout_s)
             try:
                 # Shielded: a request cancelled at its deadline leaves the job to finish
                 # (its process then goes back to the idle queue, see _settle).
@@ -435,7 +441,7 @@ class WorkerPool:
             worker.kill()
         else:
             reply = done.result()
-            if reply[0] == "error" and len(reply) > 5 and reply[5].get("replace"):
+            if isinstance(reply, Failed) and reply.replace:
                 self._replace(worker, "unsound")
             else:
                 self._idle.put_nowait(worker)
@@ -447,14 +453,14 @@ class WorkerPool:
             return True
         return bool(self.memory_limit_mb) and worker.peak_data >= NEAR_LIMIT * self.memory_limit_mb * MiB
 
-    async def _call(self, message: tuple, timeout_s: float | None = None) -> tuple[tuple, float, float, int]:
+    async def _call(self, job: Job, timeout_s: float | None = None) -> tuple[Done, float, float, int]:
         """A job on the next idle render process: its reply, the ms it queued, the ms from
-        the hand-off to the reply, and the attempts it took.  An ("error", ...) reply is
+        the hand-off to the reply, and the attempts it took.  A ``Failed`` reply is
         raised here, as the project error or RenderFailed; so is a job whose processes died
         (see the module's docstring)."""
         timeout_s = timeout_s or self.render_timeout_s
         self._refuse_if_full()
-        sources = job_sources(message)
+        sources = job_sources(job)
         crasher = _sources_key(sources) if sources else None
         if crasher is not None and self._crashers.get(crasher):
             raise compiler_crashed(sources, 0)
@@ -465,7 +471,7 @@ class WorkerPool:
         while True:
             attempts += 1
             try:
-                reply, worker, t1 = await self._attempt(_numbered(message, attempts), timeout_s)
+                reply, worker, t1 = await self._attempt(_numbered(job, attempts), timeout_s)
                 break
             except _Died as died:
                 worker = died.args[0]
@@ -488,12 +494,12 @@ class WorkerPool:
                     "failure, not the scene's: retry", attempts=attempts) from None
         t2 = time.perf_counter()
         self._job_s = 0.8 * self._job_s + 0.2 * (t2 - t1)
-        if reply[0] == "error" and len(reply) > 5 and reply[5].get("replace"):
-            log.warning("render process %d asked to be replaced after a failed job (%s)", worker.index, reply[1])
-            self._replace(worker, "memory" if reply[1] == "render_memory_exceeded" else "unsound")
+        if isinstance(reply, Failed) and reply.replace:
+            log.warning("render process %d asked to be replaced after a failed job (%s)", worker.index, reply.type)
+            self._replace(worker, "memory" if reply.type == "render_memory_exceeded" else "unsound")
         else:
             self._idle.put_nowait(worker)
-        if reply[0] == "error":
+        if isinstance(reply, Failed):
             _raise(reply, attempts)
         return reply, (t1 - t0) * 1e3, (t2 - t1) * 1e3, attempts
 
@@ -501,32 +507,36 @@ class WorkerPool:
         """``scene``: a validated Scene (sent as it is: not validated again there) or its dict;
         ``fmt``: the image format (server/encode.py), PNG when None.  ``meta["attempts"]``:
         the render processes it took (more than 1 after a crash)."""
-        reply, queue_ms, call_ms, attempts = await self._call(("render", scene, debug, fmt))
+        reply, queue_ms, call_ms, attempts = await self._call(Render(scene, debug, fmt))
         self.rendered += 1
-        meta = reply[2]
+        result: RenderResult = reply.result
+        meta = result.meta
         meta["attempts"] = attempts
-        return RenderOutput(reply[1], meta, queue_ms, max(0.0, call_ms - meta.pop("job_ms", call_ms)))
+        return RenderOutput(result.body, meta, queue_ms, max(0.0, call_ms - reply.job_ms))
 
     async def grade_pair(self, pair: dict) -> dict:
-        """One graded pair (server/quality/grading.py: grade_pair) rendered and compared on a
-        render process: the metrics never run in the web process.  ``"attempts"``: the
+        """One graded pair (a GradePair's fields, server/protocol.py) rendered and compared on
+        a render process: the metrics never run in the web process.  ``"attempts"``: the
         render processes it took."""
-        reply, _, _, attempts = await self._call(("grade", pair))
-        return dict(reply[1], attempts=attempts)
+        reply, _, _, attempts = await self._call(GradePair(**pair))
+        return dict(reply.result, attempts=attempts)
 
     async def tradeoff(self, plan: dict, timeout_s: float) -> dict:
         """A whole sweep on one render process, so that its times compare."""
-        reply, _, _, _ = await self._call(("tradeoff", plan), timeout_s)
-        return reply[1]
+        reply, _, _, _ = await self._call(Tradeoff(plan), timeout_s)
+        return reply.result
 
-    async def bake(self, scene_dict: dict, size: int) -> tuple:
+    async def bake(self, scene: Scene | dict, size: int) -> tuple:
         """The scene's lighting as a size² map of its UVs: (pixels, meta)."""
-        reply, _, _, _ = await self._call(("bake", scene_dict, size))
-        return reply[1], reply[2]
+        if not isinstance(scene, Scene):
+            scene = Scene.model_validate(scene)
+        reply, _, _, _ = await self._call(Bake(scene, size))
+        result: BakeResult = reply.result
+        return result.pixels, {"coverage": result.coverage, "uv_area": result.uv_area, "timings_ms": result.timings_ms}
 
     async def info(self) -> dict:
-        reply, _, _, _ = await self._call(("info",))
-        return reply[1]
+        reply, _, _, _ = await self._call(Info())
+        return reply.result
 
     async def close(self) -> None:
         """Let running jobs finish (each holds its worker until done), then stop every process."""
@@ -542,7 +552,7 @@ class WorkerPool:
             except asyncio.TimeoutError:
                 break
             try:
-                worker.conn.send(("stop",))
+                worker.conn.send(Stop())
             except OSError:
                 pass
             stopped += 1

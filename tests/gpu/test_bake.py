@@ -19,7 +19,7 @@ import pytest
 
 from server.errors import ShadeplayError
 from server.gpu.bake import bake, bake_key, fill_gutter
-from server.quality.tradeoff import keep_baked
+from server.render.tradeoff import keep_baked
 from server.reference import reference_image
 from server.scene.baked import baked_scene
 from server.scene.parse import parse_scene

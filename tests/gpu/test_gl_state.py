@@ -18,7 +18,7 @@ from server.gpu.bake import bake
 from server.gpu.depth import GL_LOWER_LEFT, GL_ZERO_TO_ONE, gl
 from server.gpu.renderer import Renderer
 from server.worker.pool import WorkerPool
-from server.worker.process import render_job
+from server.render.dispatch import render_job
 from tests.support import scene
 
 BAKED = {"width": 32, "height": 32}

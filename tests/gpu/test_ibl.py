@@ -320,7 +320,8 @@ def test_prefilter_levels_bracket_the_roughness():
 def test_split_sum_and_monte_carlo_are_points_of_the_trade(renderer):
     """/v1/tradeoff's sweep of a GGX sphere under the sky: the split sum is the fast point,
     Monte Carlo the accurate one as its samples grow (docs/tradeoff.md has the figures)."""
-    from server.quality.tradeoff import check_request, measure
+    from server.quality.tradeoff import check_request
+    from server.render.tradeoff import measure
     from server.scene.parse import parse_scene
 
     def parse(d, prefix):

@@ -151,7 +151,8 @@ def test_a_student_fragment_shader_writes_its_own_output():
 
 def test_the_tradeoff_reference_and_grading_see_the_transformed_image(renderer, assets):
     from server.quality.grading import check_request, grade
-    from server.quality.tradeoff import reference
+    from server.render.grading import PngPairs
+    from server.render.tradeoff import reference
     from server.reference.output import apply_output
 
     plain = scene(width=16, height=16)
@@ -170,7 +171,7 @@ def test_the_tradeoff_reference_and_grading_see_the_transformed_image(renderer, 
     def run(submission, reference_fields):
         request = check_request({"submission": submission, "reference": reference_fields,
                                  "scenes": [{"width": 48, "height": 48}], "metric": "max_abs", "threshold": 2})
-        return asyncio.run(grade(request, render, get_settings(), assets))
+        return asyncio.run(grade(request, PngPairs(render, assets), get_settings(), assets))
 
     both = {"output": {"transform": "aces"}}
     assert run(both, both)["passed"]

@@ -14,7 +14,7 @@ from server.assets.store import cubemap_asset
 from server.encode import decode_png16, encode_png
 from server.reference import reference_image
 from server.scene.parse import parse_scene
-from server.worker.render_warnings import render_warnings
+from server.render.warnings import render_warnings
 from tests.support import interior, smooth_sky
 
 BASE = dict(

@@ -92,7 +92,7 @@ def test_a_baked_map_is_adopted_by_its_id(assets):
     from server.assets.library import Assets
     from server.gpu.bake import bake
     from server.gpu.renderer import Renderer
-    from server.quality.tradeoff import keep_baked
+    from server.render.tradeoff import keep_baked
     from server.scene.baked import baked_scene
     from server.scene.parse import parse_scene
     from tests.support import scene

@@ -11,7 +11,7 @@ import pytest
 
 from server.errors import ShadeplayError
 from server.reference import reference_image
-from server.worker.render_warnings import render_warnings
+from server.render.warnings import render_warnings
 from tests.support import errors_255, interior, scene
 
 EXAMPLES = Path(__file__).resolve().parents[2] / "docs" / "examples"

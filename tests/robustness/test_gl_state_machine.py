@@ -33,7 +33,7 @@ from server.gpu.renderer import Renderer
 from server.scene.parse import parse_scene
 from server.scene.schema import Scene
 from server.worker.pool import WorkerPool
-from server.worker.process import render_job
+from server.render.dispatch import render_job
 
 SIZE = {"width": 24, "height": 24}
 SKY = "builtin:sky"

@@ -286,7 +286,7 @@ def test_a_stopped_idle_process_is_replaced_before_a_job_reaches_it():
 def test_render_processes_run_below_the_web_process(limited):
     """A render never takes the core the event loop needs: each render process runs at
     RENDER_NICENESS above this process (the web process's place in the pool's tests)."""
-    from server.worker.process import RENDER_NICENESS
+    from server.worker.launch import RENDER_NICENESS
 
     pool, _ = limited
     mine = os.getpriority(os.PRIO_PROCESS, 0)

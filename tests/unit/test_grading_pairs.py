@@ -11,6 +11,7 @@ import pytest
 from server.encode import encode_png
 from server.quality.grading import check_request, grade
 from server.quality.metrics import compare, identical
+from server.render.grading import PngPairs
 
 
 @pytest.mark.parametrize("shape", [(1, 1, 3), (2, 5, 3), (6, 6, 3), (40, 31, 3)])
@@ -34,7 +35,7 @@ class Counting:
 def run(body, render):
     from server.config import Settings
 
-    return asyncio.run(grade(check_request(body), render, Settings(), None))
+    return asyncio.run(grade(check_request(body), PngPairs(render, None), Settings(), None))
 
 
 def test_equal_submission_is_rendered_once_and_repeated_scenes_once():

@@ -10,9 +10,10 @@ import multiprocessing as mp
 import pytest
 
 from server.errors import RenderFailed
+from server.protocol import Bake, GradePair, Ping, Render, memory_exceeded
+from server.scene.schema import Scene
 from server.worker.compiler_crash import busiest_line, compiler_crashed, job_sources
 from server.worker.pool import _Gone, _Hung, _numbered, _Worker
-from server.worker.process import memory_exceeded
 
 
 def _worker():
@@ -25,14 +26,14 @@ def test_a_job_sent_to_a_dead_process_is_gone_not_failed():
     worker, peer = _worker()
     peer.close()  # what a killed process leaves behind
     with pytest.raises(_Gone):
-        worker.call(("render", {}, None), timeout=1.0)
+        worker.call(Render(Scene()), timeout=1.0)
 
 
 def test_a_process_that_does_not_answer_a_ping_is_hung_and_gets_no_job():
     worker, peer = _worker()  # the peer never answers: a stopped process
     with pytest.raises(_Hung):
-        worker.call(("render", {}, None), timeout=1.0, ping_s=0.05)
-    assert peer.recv() == ("ping",) and not peer.poll(0)  # the job itself was never sent
+        worker.call(Render(Scene()), timeout=1.0, ping_s=0.05)
+    assert peer.recv() == Ping() and not peer.poll(0)  # the job itself was never sent
 
 
 def test_a_ping_to_a_dead_process_is_gone():
@@ -60,10 +61,12 @@ def test_a_compiler_crash_names_the_stage_and_line_of_the_longest_expression():
 
 def test_student_sources_of_renders_and_grade_pairs():
     shader = {"fragment": "void main() {}"}
-    assert job_sources(("render", {"shader": shader}, None, None)) == {"fragment": "void main() {}"}
-    assert job_sources(("render", {"width": 8}, None, None)) == {}
-    assert job_sources(("grade", {"reference": {"image": "sha256:x"}, "submission": {"shader": shader}})) == shader
-    assert job_sources(("bake", {"shader": shader}, 64)) == {}
+    scene = Scene.model_validate({"shader": shader})
+    assert job_sources(Render(scene)) == {"fragment": "void main() {}"}
+    assert job_sources(Render(Scene.model_validate({"width": 8}))) == {}
+    pair = GradePair({"image": "sha256:x"}, scene, "flip", 0.01, 2)
+    assert job_sources(pair) == shader
+    assert job_sources(Bake(scene, 64)) == {}
 
 
 def test_failures_carry_attempts_and_the_memory_limit():
@@ -74,6 +77,8 @@ def test_failures_carry_attempts_and_the_memory_limit():
 
 
 def test_only_a_renders_test_hooks_learn_the_attempt():
-    assert _numbered(("render", {}, {"crash": 1}, None), 2) == ("render", {}, {"crash": 1, "attempt": 2}, None)
-    assert _numbered(("render", {}, None, None), 2) == ("render", {}, None, None)
-    assert _numbered(("grade", {}), 2) == ("grade", {})
+    scene = Scene()
+    assert _numbered(Render(scene, {"crash": 1}), 2) == Render(scene, {"crash": 1, "attempt": 2})
+    assert _numbered(Render(scene), 2) == Render(scene)
+    pair = GradePair({"scene": scene}, None, "flip", 0.01, 2, {"crash": True})
+    assert _numbered(pair, 2) == pair

@@ -114,7 +114,7 @@ class _Measured:
 
 
 def test_the_warnings_policy():
-    from server.worker.render_warnings import MIN_PIXELS_PER_TRIANGLE, render_warnings
+    from server.render.warnings import MIN_PIXELS_PER_TRIANGLE, render_warnings
 
     assert MIN_PIXELS_PER_TRIANGLE == 5.0
     assert render_warnings(_Measured(0.0, 0.0)) == ["nothing was drawn: the mesh is outside the camera's view"]

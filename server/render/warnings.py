@@ -1,10 +1,10 @@
 """The warnings a render reports to its user (the API's X-Shadeplay-Warning header, a
 render's meta), from what the renderer measured.
 
-Decision (issue 18.3): the renderer measures (covered pixels, pixels per triangle, whether
+Decision: the renderer measures (covered pixels, pixels per triangle, whether
 a student's vertex stage ran: ``RenderResult.key.custom_vertex``); the policy of what a
 user should be told, and its thresholds, lives here with the render process that reports
-it (server/worker/process.py's render_job).
+it (server/render/dispatch.py: render_job).
 """
 
 from __future__ import annotations

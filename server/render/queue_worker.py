@@ -1,14 +1,13 @@
 """The queue worker's side of the Redis backend: ``python -m server worker``.
 
 One process, one GL context for its whole life (made before it takes a job), and two tasks,
-the only ones a worker runs (server/jobs/rq.py: ShadeplayJob):
+the only ones a worker runs (server/jobs/rq.py: ShadeplayJob, which names them by their
+path here, :data:`server.jobs.rq.TASKS`):
 
-* ``render_png(scene)``: a validated scene -> ``{"png": base64}``, rendered by the same code
-  as a render process's render (server/worker/process.py), so the bytes are the same;
-* ``grade(request)``: a whole grade, its progress in the job's meta.
-
-This module loads the GL stack: the web process never imports it (it enqueues the tasks
-by name).
+* ``render_png(scene)``: a validated scene -> ``{"png": base64}``, rendered by the same
+  handler as a render process's render (server/render/dispatch.py), so the bytes are the same;
+* ``grade(request)``: a whole grade, its progress in the job's meta: each pair rendered to
+  PNG through that handler, decoded and compared here (server/render/grading.py: PngPairs).
 """
 
 from __future__ import annotations
@@ -26,8 +25,11 @@ from server.config import Settings
 from server.gpu.renderer import Renderer
 from server.jobs.rq import CLAIM_TTL_S, ShadeplayJob, ShadeplayWorker, check, connect, queues
 from server.logs import configure_logging
+from server.protocol import Render
 from server.quality.grading import grade as grade_request
-from server.worker.process import render_job
+from server.render.dispatch import run
+from server.render.grading import PngPairs
+from server.scene.schema import Scene
 
 log = logging.getLogger("shadeplay.worker")
 
@@ -48,9 +50,13 @@ class _Context:
         return cls
 
 
+def _png(scene: Scene) -> bytes:
+    return run(_Context.get().renderer, Render(scene)).body
+
+
 def render_png(scene: dict) -> dict:
     """One scene (validated by the web process) -> its PNG at the scene's png_bits, base64."""
-    png, _meta = render_job(_Context.get().renderer, scene)
+    png = _png(Scene.model_validate(scene))
     return {"png": base64.b64encode(png).decode("ascii")}
 
 
@@ -59,15 +65,17 @@ def grade(request: dict) -> dict:
     ctx = _Context.get()
     job = get_current_job()
 
-    async def render(scene) -> bytes:
-        return render_job(ctx.renderer, scene.model_dump(mode="json"))[0]
+    async def render(scene: Scene) -> bytes:
+        # Through its JSON, as a render_png task's scene comes.
+        return _png(Scene.model_validate(scene.model_dump(mode="json")))
 
     def progress(done: int) -> None:
         if job is not None:
             job.meta["done"] = done
             job.save_meta()
 
-    return asyncio.run(grade_request(request, render, ctx.settings, ctx.assets, progress=progress, concurrency=1))
+    return asyncio.run(grade_request(request, PngPairs(render, ctx.assets), ctx.settings, ctx.assets,
+                                     progress=progress, concurrency=1))
 
 
 def work(settings: Settings) -> int:

@@ -1,4 +1,5 @@
-"""python -m server tradeoff scene.json: the /v1/tradeoff sweep in this process, as a table."""
+"""python -m server tradeoff scene.json: the /v1/tradeoff sweep in this process (on its own
+renderer: this is the render side), as a table."""
 
 from __future__ import annotations
 
@@ -6,7 +7,14 @@ import argparse
 import json
 import sys
 
+from server.assets.library import Assets
+from server.assets.store import AssetStore
+from server.config import Settings
 from server.errors import ShadeplayError
+from server.gpu.renderer import Renderer
+from server.quality.tradeoff import check_request
+from server.render.tradeoff import measure
+from server.scene.parse import loads, parse_scene
 
 
 def format_table(result: dict) -> str:
@@ -38,13 +46,6 @@ def tradeoff_main(argv: list[str]) -> int:
     parser.add_argument("--knobs", help='JSON, e.g. \'{"msaa": [0, 4], "shading": ["gouraud", "phong"]}\'')
     parser.add_argument("--json", action="store_true", help="print the JSON answer /v1/tradeoff gives")
     args = parser.parse_args(argv)
-
-    from server.assets.library import Assets
-    from server.assets.store import AssetStore
-    from server.config import Settings
-    from server.gpu.renderer import Renderer
-    from server.quality.tradeoff import check_request, measure
-    from server.scene.parse import loads, parse_scene
 
     settings = Settings()
     assets = Assets(AssetStore(settings.asset_dir))

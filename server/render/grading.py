@@ -1,0 +1,86 @@
+"""Grading's render side: one pair's images rendered (or the reference image loaded) and
+compared where the renderer is, so that the metrics neither run on the web process's
+event loop nor wait for one another across processes.  The web side
+(server/quality/grading.py: grade) builds the pairs and assembles the grade.
+"""
+
+from __future__ import annotations
+
+import asyncio
+from typing import Any, Awaitable, Callable
+
+import numpy as np
+
+from server.encode import decode_png
+from server.errors import ShadeplayError
+from server.protocol import GradePair
+from server.quality.metrics import compare, identical, passes, reason
+from server.scene.schema import Scene
+
+RenderPng = Callable[[Scene], Awaitable[bytes]]
+
+
+def evaluate_pair(reference: Callable[[], np.ndarray], submission: Callable[[], np.ndarray] | None,
+                  pair: GradePair) -> dict:
+    """One scene's grade from its two images: ``submission`` None means the submission's
+    scene is the reference's (the same canonical JSON), so its render is the same image.
+    Errors are the entry's, as grade() reports them."""
+    metric, threshold, tolerance = pair.metric, pair.threshold, pair.tolerance
+    try:
+        ref = reference()
+    except ShadeplayError as exc:
+        return {"passed": False, "error": exc.to_dict(), "reason": f"the reference could not be rendered: {exc.message}"}
+    try:
+        sub = ref if submission is None else submission()
+    except ShadeplayError as exc:
+        return {"passed": False, "error": exc.to_dict(), "reason": exc.message}
+    if ref.shape != sub.shape:
+        msg = f"the reference image is {ref.shape[1]}×{ref.shape[0]}, the render {sub.shape[1]}×{sub.shape[0]}"
+        return {"passed": False, "error": {"type": "size_mismatch", "message": msg}, "reason": msg}
+    c = identical(ref.shape) if sub is ref or np.array_equal(ref, sub) else compare(ref, sub, tolerance)
+    ok = passes(metric, getattr(c, metric), threshold)
+    return {"passed": ok, **c.scores(), "heatmap": c.heatmap_data_url(),
+            "reason": None if ok else reason(metric, c, threshold, tolerance)}
+
+
+def grade_pair(render_pixels: Callable[[Scene], np.ndarray], assets, pair: GradePair) -> dict:
+    """A render process's pair: rendered to pixels and compared here."""
+    ref = pair.reference
+    reference = (lambda: assets.image(ref["image"])) if "image" in ref else (lambda: render_pixels(ref["scene"]))
+    sub = pair.submission
+    return evaluate_pair(reference, None if sub is None else (lambda: render_pixels(sub)), pair)
+
+
+class PngPairs:
+    """A PairGrader (server/quality/grading.py) over a function scene -> PNG bytes: each
+    pair's images rendered through it, decoded, and compared on a thread (the queue
+    worker's grade, server/render/queue_worker.py)."""
+
+    def __init__(self, render: RenderPng, assets) -> None:
+        self.render, self.assets = render, assets
+
+    async def grade_pair(self, pair: dict) -> dict:
+        job = GradePair(**pair)
+        images: dict[str, Any] = {}
+
+        async def pixels(side: str, spec) -> None:
+            try:
+                if side == "reference" and "image" in spec:
+                    images[side] = self.assets.image(spec["image"])
+                else:
+                    images[side] = decode_png(await self.render(spec["scene"] if side == "reference" else spec))
+            except ShadeplayError as exc:
+                images[side] = exc
+
+        def get(side: str):
+            def f():
+                if isinstance(images[side], ShadeplayError):
+                    raise images[side]
+                return images[side]
+            return f
+
+        await pixels("reference", job.reference)
+        if job.submission is not None and not isinstance(images["reference"], ShadeplayError):
+            await pixels("submission", job.submission)
+        sub = None if job.submission is None else get("submission")
+        return await asyncio.to_thread(evaluate_pair, get("reference"), sub, job)
