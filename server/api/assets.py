@@ -16,9 +16,10 @@ from server.api.models import Asset, AssetList
 from server.api.openapi import BODY, errors, form_body
 from server.api.requests import AssetUpload
 from server.assets import builtin
-from server.assets.upload import ingest_upload, spool
+from server.assets.upload import spool
 from server.disk import require_free
 from server.errors import ShadeplayError
+from server.protocol import IngestUpload
 
 router = APIRouter(tags=["assets"])
 log = logging.getLogger("shadeplay.assets")
@@ -35,9 +36,9 @@ AssetId = Annotated[str, Path(description='"sha256:<64 hex>" of an upload, or "b
     operation_id="uploadAsset",
     openapi_extra=form_body(AssetUpload),
     status_code=201,
-    response_model=None,
+    response_model=Asset,
     responses={
-        201: {"model": Asset, "description": "stored: its metadata, and what ingest repaired", "links": ASSET_LINK},
+        201: {"description": "stored: its metadata, and what ingest repaired", "links": ASSET_LINK},
         200: {"model": Asset, "description": "already stored (the same content): its metadata, and this file's repairs",
               "links": ASSET_LINK},
         **errors(*BODY, 503, 507),
@@ -62,19 +63,18 @@ async def upload(request: Request, cpu: CpuDep, assets: AssetsDep, settings: Set
     path = await asyncio.to_thread(spool, root, body)
     del body
     try:
-        created, answer = await cpu.run(ingest_upload, path, request.headers["content-type"], limits, root)
+        created, answer = await cpu.run(IngestUpload(path, request.headers["content-type"], limits, root))
     finally:
         await asyncio.to_thread(os.unlink, path)
     return JSONResponse(answer, status_code=201 if created else 200)
 
 
-@router.get("/v1/assets", operation_id="listAssets", response_model=None, responses={200: {"model": AssetList}})
-async def list_assets(assets: AssetsDep) -> dict:
+@router.get("/v1/assets", operation_id="listAssets", response_model=AssetList)
+async def list_assets(assets: AssetsDep) -> JSONResponse:
     names = sorted(list(builtin.IMAGES) + list(builtin.CUBEMAPS) + list(builtin.MESHES))
-    return {"builtin": [assets.meta(builtin.BUILTIN + n) for n in names], "uploaded": assets.ids()}
+    return JSONResponse({"builtin": [assets.meta(builtin.BUILTIN + n) for n in names], "uploaded": assets.ids()})
 
 
-@router.get("/v1/assets/{asset_id}", operation_id="getAsset", response_model=None,
-            responses={200: {"model": Asset}, **errors(404)})
-async def asset_meta(asset_id: AssetId, assets: AssetsDep) -> dict:
-    return assets.meta(asset_id)
+@router.get("/v1/assets/{asset_id}", operation_id="getAsset", response_model=Asset, responses=errors(404))
+async def asset_meta(asset_id: AssetId, assets: AssetsDep) -> JSONResponse:
+    return JSONResponse(assets.meta(asset_id))

@@ -13,12 +13,10 @@ from server.api.body import read_json
 from server.api.deps import AssetsDep, CpuDep, PoolDep, SettingsDep
 from server.api.models import BakeResult
 from server.api.openapi import BINARY, BODY, RENDERS, errors, header, json_body
-from server.api.requests import BakeRequest
-from server.assets.upload import store_image
+from server.api.requests import BakeRequest, parse
 from server.disk import require_free
-from server.errors import invalid, is_int
-from server.scene.baked import DEFAULT_BAKE_SIDE, MAX_BAKE_SIDE, MIN_BAKE_SIDE, baked_scene
-from server.scene.parse import parse_scene
+from server.protocol import StoreImage
+from server.scene.baked import baked_scene
 
 router = APIRouter(tags=["render"])
 
@@ -26,22 +24,14 @@ router = APIRouter(tags=["render"])
 AS_PNG = {"content": {"image/png": {"schema": BINARY}}, "headers": {"X-Shadeplay-Asset": header("the map's asset id (with Accept: image/png)")}}
 
 
-def _size(data: dict, settings) -> int:
-    size = data.get("size", DEFAULT_BAKE_SIDE)
-    top = min(MAX_BAKE_SIDE, settings.max_texture_side)
-    if not is_int(size) or not MIN_BAKE_SIDE <= size <= top:
-        raise invalid(["size"], f"an integer from {MIN_BAKE_SIDE} to {top} (texels per side)")
-    return size
-
-
 @router.post(
     "/v1/bake",
     operation_id="bake",
     openapi_extra=json_body(BakeRequest),
     status_code=201,
-    response_model=None,
+    response_model=BakeResult,
     responses={
-        201: {"model": BakeResult, **AS_PNG,
+        201: {**AS_PNG,
               "description": "the map is stored: its asset, the scene that shows it, coverage and timings; "
                              "with Accept: image/png, the map itself"},
         200: {"model": BakeResult, **AS_PNG, "description": "the same map was baked before (the stored asset is reused)"},
@@ -51,20 +41,12 @@ def _size(data: dict, settings) -> int:
 async def bake(request: Request, pool: PoolDep, cpu: CpuDep, settings: SettingsDep, assets: AssetsDep) -> Response:
     root = assets.root
     require_free(root, settings.min_free_mb, "the bake")
-    data = await read_json(request, settings.max_body_bytes)
-    if not isinstance(data, dict):
-        raise invalid([], 'a bake request is a JSON object {"scene": {...}, "size": N}')
-    unknown = sorted(set(data) - {"scene", "size"})
-    if unknown:
-        raise invalid([unknown[0]], "unknown field; send scene and size")
-    if "scene" not in data:
-        raise invalid(["scene"], "required")
-    size = _size(data, settings)
-    scene = parse_scene(data["scene"], settings, prefix=("scene",), assets=assets)
-    pixels, meta = await pool.bake(scene.model_dump(mode="json"), size)
+    body = parse(BakeRequest, await read_json(request, settings.max_body_bytes), settings, assets)
+    scene = body.scene
+    pixels, meta = await pool.bake(scene, body.size)
     # Hashing, compressing and writing the map (and its PNG) run in a CPU worker, not on the loop.
     as_png = "image/png" in request.headers.get("accept", "")
-    asset_id, created, asset, png = await cpu.run(store_image, root, pixels, as_png)
+    asset_id, created, asset, png = await cpu.run(StoreImage(root, pixels, as_png))
     del pixels
     status = 201 if created else 200
     if as_png:

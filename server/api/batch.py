@@ -28,7 +28,7 @@ from server.admission import admit_many, speed_of
 from server.api.body import read_json
 from server.api.deps import AssetsDep, JobsDep, SettingsDep
 from server.api.openapi import BODY, binary, errors, header, json_body
-from server.api.requests import BatchRequest
+from server.api.requests import BatchRequest, parse
 from server.errors import RenderFailed, ShadeplayError
 from server.scene.parse import parse_scene
 
@@ -83,19 +83,7 @@ class _Sink:
     },
 )
 async def render_batch(request: Request, jobs: JobsDep, settings: SettingsDep, assets: AssetsDep) -> StreamingResponse:
-    body = await read_json(request, settings.max_body_bytes)
-    if not isinstance(body, dict) or set(body) != {"scenes"} or not isinstance(body["scenes"], list):
-        raise ShadeplayError("validation_error", 'a batch is {"scenes": [scene, ...]}', loc=["scenes"])
-    scenes = body["scenes"]
-    if not scenes:
-        raise ShadeplayError("validation_error", "scenes: a batch needs at least one scene", loc=["scenes"])
-    if len(scenes) > settings.max_batch:
-        raise ShadeplayError(
-            "validation_error",
-            f"scenes: {len(scenes)} scenes is over the limit of {settings.max_batch} (SHADEPLAY_MAX_BATCH)",
-            loc=["scenes"],
-        )
-
+    scenes = parse(BatchRequest, await read_json(request, settings.max_body_bytes), settings).scenes
     entries: list[dict] = []
     valid: list[tuple[int, object]] = []
     for index, data in enumerate(scenes):

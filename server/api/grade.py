@@ -12,21 +12,13 @@ from server.api.body import read_json
 from server.api.deps import AssetsDep, JobsDep, RenderDep, SettingsDep
 from server.api.models import Comparison, GradeResult, Job, JobQueued
 from server.api.openapi import BODY, RENDERS, errors, json_body
-from server.api.requests import CompareRequest, GradeRequest
-from server.errors import ShadeplayError, invalid
-from server.quality.grading import check_request, grade, tolerance_of
-from server.scene.parse import parse_scene
+from server.api.requests import CompareRequest, GradeRequest, parse
+from server.errors import ShadeplayError
+from server.quality.grading import grade
 
 router = APIRouter(tags=["grading"])
 
 SCORES = ("flip", "psnr", "max_abs", "over_tolerance_pct", "ssim", "worst_pixel")
-
-
-def renderer_fn(service):
-    async def render(scene) -> bytes:
-        return (await service.render(scene)).png
-
-    return render
 
 
 def crash_hook(request: Request, settings) -> dict | None:
@@ -45,17 +37,18 @@ def crash_hook(request: Request, settings) -> dict | None:
     "/v1/grade",
     operation_id="grade",
     openapi_extra=json_body(GradeRequest),
-    response_model=None,
+    response_model=GradeResult,
     responses={
-        200: {"model": GradeResult, "description": "the grade: per scene its scores, heatmap and pass or fail "
+        200: {"description": "the grade: per scene its scores, heatmap and pass or fail "
                                                    "(a scene that could not be graded carries its error)"},
         202: {"model": JobQueued, "description": 'with "async": true, the job to poll at GET /v1/jobs/{id}',
               "links": {"getJob": {"operationId": "getJob", "parameters": {"job_id": "$response.body#/job"}}}},
         **errors(*BODY, *RENDERS, 507),  # 502: no scene could be graded; 507: no room for a new job
     },
 )
-async def grade_route(request: Request, service: RenderDep, settings: SettingsDep, assets: AssetsDep, jobs: JobsDep):
-    req = check_request(await read_json(request, settings.max_body_bytes), settings.max_grade_scenes)
+async def grade_route(request: Request, service: RenderDep, settings: SettingsDep, assets: AssetsDep,
+                      jobs: JobsDep) -> JSONResponse:
+    req = parse(GradeRequest, await read_json(request, settings.max_body_bytes), settings).request()
     admit_grade(req, settings, speed_of(request), assets)  # admission by cost, before anything is queued
     debug = crash_hook(request, settings)
     if debug:
@@ -63,7 +56,8 @@ async def grade_route(request: Request, service: RenderDep, settings: SettingsDe
     if req["async"]:
         job_id = await jobs.create("grade", req, len(req["scenes"]))
         return JSONResponse({"job": job_id, "status": "queued", "url": f"/v1/jobs/{job_id}"}, status_code=202)
-    return await grade(req, service, settings, assets, concurrency=service.processes)  # pairs graded on the render processes
+    # Pairs graded on the render processes.
+    return JSONResponse(await grade(req, service, settings, assets, concurrency=service.processes))
 
 
 def _json_safe(job: dict) -> dict:
@@ -79,25 +73,19 @@ def _json_safe(job: dict) -> dict:
                                               "non-finite threshold, refused since): send the grade again"})
 
 
-@router.get("/v1/jobs/{job_id}", operation_id="getJob", response_model=None, responses={200: {"model": Job}, **errors(404)})
-async def job(job_id: str, jobs: JobsDep) -> dict:
+@router.get("/v1/jobs/{job_id}", operation_id="getJob", response_model=Job, responses=errors(404))
+async def job(job_id: str, jobs: JobsDep) -> JSONResponse:
     found = await jobs.get(job_id)
     if found is None:
         raise ShadeplayError("unknown_job", f"no job {job_id!r}", status=404)
-    return _json_safe(found)
+    return JSONResponse(_json_safe(found))
 
 
-@router.post("/v1/compare", operation_id="compare", openapi_extra=json_body(CompareRequest), response_model=None,
-             responses={200: {"model": Comparison}, **errors(*BODY, *RENDERS)})
-async def compare_route(request: Request, service: RenderDep, settings: SettingsDep, assets: AssetsDep) -> dict:
-    body = await read_json(request, settings.max_body_bytes)
-    if not isinstance(body, dict) or not {"a", "b"} <= set(body) or set(body) - {"a", "b", "tolerance"}:
-        raise invalid([], 'a comparison is {"a": scene, "b": scene, "tolerance": levels}')
-    tolerance = tolerance_of(body)
-    a = parse_scene(body["a"], settings, prefix=("a",), assets=assets)
-    b = parse_scene(body["b"], settings, prefix=("b",), assets=assets)
-    if (a.width, a.height) != (b.width, b.height):
-        raise invalid(["b", "width"], "both scenes need the same width and height")
+@router.post("/v1/compare", operation_id="compare", openapi_extra=json_body(CompareRequest), response_model=Comparison,
+             responses=errors(*BODY, *RENDERS))
+async def compare_route(request: Request, service: RenderDep, settings: SettingsDep, assets: AssetsDep) -> JSONResponse:
+    body = parse(CompareRequest, await read_json(request, settings.max_body_bytes), settings, assets)
+    a, b = body.a, body.b
     # A graded pair (a the reference, as compare(a, b) always took it): both rendered and
     # compared on one render process, so the web process holds only the answer, never the
     # images or the metrics (FLIP at 4096² held the GIL for 20 s and the web process at 4 GB).
@@ -109,9 +97,10 @@ async def compare_route(request: Request, service: RenderDep, settings: Settings
         raise refuse(cost, speed, settings.render_timeout_s, "SHADEPLAY_RENDER_TIMEOUT_S",
                      "comparing these scenes (both rendered and compared on one render process)", ("a",))
     pair = {"reference": {"scene": a}, "submission": None if same else b,
-            "metric": "flip", "threshold": 0.0, "tolerance": tolerance}
+            "metric": "flip", "threshold": 0.0, "tolerance": body.tolerance}
     out = await service.grade_pair(pair)
     if "error" in out:
         e = out["error"]
         raise ShadeplayError(e["type"], e["message"], loc=e.get("loc"), errors=e.get("errors"))
-    return {"scores": {k: out[k] for k in SCORES}, "heatmap": out["heatmap"], "etags": [service.etag(a), service.etag(b)]}
+    return JSONResponse({"scores": {k: out[k] for k in SCORES}, "heatmap": out["heatmap"],
+                         "etags": [service.etag(a), service.etag(b)]})

@@ -4,6 +4,7 @@
 from __future__ import annotations
 
 from fastapi import APIRouter, Request, Response
+from fastapi.responses import JSONResponse
 
 from server.api.deps import JobsDep, MetricsDep, PoolDep
 from server.api.models import Health, Liveness, Readiness
@@ -13,24 +14,24 @@ from server.errors import ShadeplayError
 router = APIRouter(tags=["health"])
 
 
-@router.get("/livez", operation_id="getLiveness", response_model=None, responses={200: {"model": Liveness}})
-async def livez(request: Request, jobs: JobsDep) -> dict:
+@router.get("/livez", operation_id="getLiveness", response_model=Liveness)
+async def livez(request: Request, jobs: JobsDep) -> JSONResponse:
     """Liveness, for a container's HEALTHCHECK: answered by the web process itself, with no
     job sent to a render process, so it never waits behind renders.  How many render
     processes are alive is read from the process table, not asked of them."""
     pool = getattr(request.app.state, "pool", None)  # None while starting: still alive
-    return {"status": "alive", "render_processes": pool.alive if pool is not None else 0, "jobs": jobs.name}
+    return JSONResponse({"status": "alive", "render_processes": pool.alive if pool is not None else 0, "jobs": jobs.name})
 
 
-@router.get("/healthz", operation_id="getHealth", response_model=None, responses={200: {"model": Health}, **errors(*RENDERS)})
-async def healthz(pool: PoolDep) -> dict:
+@router.get("/healthz", operation_id="getHealth", response_model=Health, responses=errors(*RENDERS))
+async def healthz(pool: PoolDep) -> JSONResponse:
     # Asked of a live worker, so a service whose render processes cannot answer is not "ok".
     info = await pool.info()
-    return {"status": "ok", "workers": pool.size, "worker_pids": pool.pids, "restarts": pool.restarts, "gl": info}
+    return JSONResponse({"status": "ok", "workers": pool.size, "worker_pids": pool.pids, "restarts": pool.restarts, "gl": info})
 
 
-@router.get("/readyz", operation_id="getReadiness", response_model=None, responses={200: {"model": Readiness}, **errors(503)})
-async def readyz(pool: PoolDep, jobs: JobsDep) -> dict:
+@router.get("/readyz", operation_id="getReadiness", response_model=Readiness, responses=errors(503))
+async def readyz(pool: PoolDep, jobs: JobsDep) -> JSONResponse:
     """Ready once a render process has rendered (each one renders a warm-up scene first), and
     while the job runner runs: without it, queued jobs would wait forever."""
     if pool.rendered < 1:
@@ -38,7 +39,7 @@ async def readyz(pool: PoolDep, jobs: JobsDep) -> dict:
     if getattr(jobs, "runner_stopped", False):
         raise ShadeplayError("jobs_runner_stopped", "the job runner has stopped: queued grading jobs would not run; "
                                                     "restart the service (its log says why)", status=503)
-    return {"status": "ready", "rendered": pool.rendered}
+    return JSONResponse({"status": "ready", "rendered": pool.rendered})
 
 
 @router.get("/metrics", operation_id="getMetrics", response_class=Response,

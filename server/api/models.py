@@ -1,8 +1,8 @@
 """The JSON answers of the API as pydantic models: what /openapi.json documents.
 
-The routes build these bodies themselves (a dict or a JSONResponse) and the models only
-describe them: nothing is re-validated or re-serialised on the way out, so the wire stays
-exactly what the routes send (docs/api.md says why).  tests/api/test_openapi_models.py
+Each is its route's ``response_model``; the routes build the bodies themselves and send
+them as a JSONResponse, which FastAPI does not re-validate or re-serialise, so the wire
+stays exactly what the routes send (docs/api.md says why).  tests/api/test_openapi_models.py
 checks real answers against these models and against the document.
 
 A field that a body leaves out when it does not apply (never sends as null) is declared
@@ -13,10 +13,10 @@ from __future__ import annotations
 
 from typing import Annotated, Any, Literal
 
-from pydantic import BaseModel, ConfigDict, Field, RootModel
+from pydantic import BaseModel, ConfigDict, Field
 from pydantic.json_schema import SkipJsonSchema
 
-from server.scene.schema import Scene
+from server.scene.schema import Attenuation, Conventions, Scene
 
 
 def _no_default(schema: dict) -> None:
@@ -121,8 +121,22 @@ class Readiness(Answer):
 # --- meta --------------------------------------------------------------------------
 
 
-class SceneSchema(RootModel[dict[str, Any]]):
-    """The scene contract as JSON Schema (draft 2020-12), exactly as the service validates it."""
+class ServerDefaults(Answer):
+    """What the server owns that a form fills in for a student: the models with physical
+    units, their default attenuation (1/d²) and the conventions' defaults."""
+
+    physical_models: list[str] = Field(description="lighting models whose point and spot lights fall off as 1/d²")
+    physical_default_attenuation: Attenuation = Field(description="their attenuation when a light gives none")
+    conventions: Conventions = Field(description="the conventions a scene gets when it gives none")
+
+
+class SceneSchema(BaseModel):
+    """The scene contract as JSON Schema (draft 2020-12), exactly as the service validates it,
+    with the server's defaults under "x-shadeplay" (a JSON Schema extension keyword)."""
+
+    model_config = ConfigDict(extra="allow")
+
+    x_shadeplay: ServerDefaults = Field(alias="x-shadeplay")
 
 
 class MaterialPreset(Answer):

@@ -1,7 +1,8 @@
 """What /openapi.json says beyond what FastAPI infers: request bodies (the routes read
-their own, to reject NaN with a loc, enforce the byte limit while reading and apply the
-configured limits), binary answers, every error status with the error model, and the
-scene's schema with this deployment's limits written in.  docs/api.md is the reader's side.
+their own, to reject NaN with a loc and enforce the byte limit while reading, and parse
+them with the models of server/api/requests.py), binary answers, every error status with
+the error model, and the scene's schema with this deployment's limits written in.
+docs/api.md is the reader's side.
 """
 
 from __future__ import annotations
@@ -154,6 +155,10 @@ def request_components(settings: Settings) -> dict[str, dict]:
     deployment's limits."""
     _, top = models_json_schema([(m, "validation") for m in (*JSON_BODIES, AssetUpload)], ref_template=REF)
     components = top.get("$defs", {})
+    for component in components.values():
+        for prop in component.get("properties", {}).values():
+            if "$ref" in prop:  # a field parsed by a validator but documented as a model: no title, as a model's field
+                prop.pop("title", None)
     for (model, field), schema in FIELD_SCHEMAS.items():
         components[model]["properties"][field] = copy.deepcopy(schema)
     components["BatchRequest"]["properties"]["scenes"]["maxItems"] = settings.max_batch

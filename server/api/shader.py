@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 from fastapi import APIRouter, Request
+from fastapi.responses import JSONResponse
 
 from server.api.deps import AssetsDep, SettingsDep
 from server.api.models import ShaderProgram
@@ -16,16 +17,16 @@ from server.shading.features import FeatureKey
 router = APIRouter(tags=["shading"])
 
 
-@router.post("/v1/shader", operation_id="composeShader", openapi_extra=SCENE_BODY, response_model=None,
-             responses={200: {"model": ShaderProgram}, **errors(*BODY)})
-async def shader(request: Request, settings: SettingsDep, assets: AssetsDep) -> dict:
+@router.post("/v1/shader", operation_id="composeShader", openapi_extra=SCENE_BODY, response_model=ShaderProgram,
+             responses=errors(*BODY))
+async def shader(request: Request, settings: SettingsDep, assets: AssetsDep) -> JSONResponse:
     scene = parse_scene(await read_json(request, settings.max_body_bytes), settings, assets=assets)
     key = FeatureKey.of(scene)
     vertex, fragment = program_source(key)
-    return {
+    return JSONResponse({
         "key": key.to_dict(),
         "vertex": vertex.source,
         "fragment": fragment.source,
         # GLSL source-string number -> file, to read compile errors "N:LINE" by.
         "sources": {"vertex": vertex.sources, "fragment": fragment.sources},
-    }
+    })

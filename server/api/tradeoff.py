@@ -3,25 +3,24 @@
 from __future__ import annotations
 
 from fastapi import APIRouter, Request
+from fastapi.responses import JSONResponse
 
 from server.admission import Speed, admit_tradeoff
 from server.api.body import read_json
 from server.api.deps import AssetsDep, PoolDep, SettingsDep
 from server.api.models import TradeoffResult
 from server.api.openapi import BODY, RENDERS, errors, json_body
-from server.api.requests import TradeoffRequest
-from server.quality.tradeoff import check_request
+from server.api.requests import TradeoffRequest, parse
 from server.scene.parse import parse_scene
 
 router = APIRouter(tags=["quality"])
 
 
-@router.post("/v1/tradeoff", operation_id="measureTradeoff", openapi_extra=json_body(TradeoffRequest), response_model=None,
-             responses={200: {"model": TradeoffResult}, **errors(*BODY, *RENDERS)})
-async def tradeoff(request: Request, pool: PoolDep, settings: SettingsDep, assets: AssetsDep) -> dict:
-    data = await read_json(request, settings.max_body_bytes)
-    parse = lambda d, prefix=(): parse_scene(d, settings, prefix=prefix, assets=assets)
-    plan = check_request(data, parse)
+@router.post("/v1/tradeoff", operation_id="measureTradeoff", openapi_extra=json_body(TradeoffRequest),
+             response_model=TradeoffResult, responses=errors(*BODY, *RENDERS))
+async def tradeoff(request: Request, pool: PoolDep, settings: SettingsDep, assets: AssetsDep) -> JSONResponse:
+    plan = parse(TradeoffRequest, await read_json(request, settings.max_body_bytes), settings, assets).plan
     # The whole sweep runs on one render process within SHADEPLAY_TRADEOFF_TIMEOUT_S.
-    admit_tradeoff(plan, parse, settings, Speed.of(pool), assets)
-    return await pool.tradeoff(plan, settings.tradeoff_timeout_s)
+    parse_point = lambda d, prefix=(): parse_scene(d, settings, prefix=prefix, assets=assets)
+    admit_tradeoff(plan, parse_point, settings, Speed.of(pool), assets)
+    return JSONResponse(await pool.tradeoff(plan, settings.tradeoff_timeout_s))

@@ -94,7 +94,7 @@ def test_healthz_reports_the_gl_renderer(client):
 
 
 def test_schema_endpoint(client):
-    assert client.get("/v1/schema").json() == Scene.model_json_schema()
+    assert {k: v for k, v in client.get("/v1/schema").json().items() if k != "x-shadeplay"} == Scene.model_json_schema()
     spec = client.get("/openapi.json").json()
     assert spec["paths"]["/v1/render"]["post"]["requestBody"]["content"]["application/json"]["schema"] == {
         "$ref": "#/components/schemas/Scene"
@@ -170,7 +170,7 @@ def test_web_process_never_creates_a_gl_context():
             r = c.post("/v1/render", json={"width": 8, "height": 8})
             assert r.status_code == 200, r.text
         bad = [m for m in sys.modules if m.split(".")[0] in ("moderngl", "glcontext")
-               or m.startswith(("server.gpu", "server.jobs.tasks"))]
+               or m.startswith("server.gpu") or m.split(".")[:2] == ["server", "render"]]
         print("GL-MODULES", bad)
         """
     )

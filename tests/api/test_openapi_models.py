@@ -1,8 +1,8 @@
 """The OpenAPI description against the service: real answers of every JSON route match
 their documented models (pydantic) and the document itself (schemathesis's response
 conformance); every operation has a clean operationId and its error statuses with the
-error model; binary answers are binary; and the request models accept what the routes
-accept and refuse what they refuse (server/api/requests.py)."""
+error model; and binary answers are binary.  The request models, which parse the bodies,
+have their own tests (tests/api/test_requests.py)."""
 
 from __future__ import annotations
 
@@ -19,7 +19,6 @@ from PIL import Image
 from pydantic import ValidationError
 
 from server.api import models as M
-from server.api import requests as R
 from server.app import create_app
 from server.config import Settings
 from tests.live import wait_until
@@ -222,49 +221,3 @@ def test_binary_answers_are_what_the_document_says(api, document):
     r = api.post("/v1/bake", json={"scene": SCENE, "size": 16}, headers={"Accept": "image/png"})
     assert r.headers["content-type"] == "image/png" and r.headers["x-shadeplay-asset"].startswith("sha256:")
     document["/v1/bake"]["POST"].validate_response(r)
-
-
-# Request bodies: the routes' own parsing and the documented models agree.
-ACCEPTED = [
-    ("/v1/grade", R.GradeRequest, {"submission": {"lighting": "phong"}, "reference": {}, "scenes": [SCENE]}),
-    ("/v1/grade", R.GradeRequest, {"submission": {}, "reference": {"lighting": "lambert"}, "scenes": [SCENE, SCENE],
-                                   "metric": "psnr", "threshold": 40, "tolerance": 0}),
-    ("/v1/compare", R.CompareRequest, {"a": SCENE, "b": SCENE, "tolerance": 3}),
-    ("/v1/render/batch", R.BatchRequest, {"scenes": [SCENE]}),
-    ("/v1/bake", R.BakeRequest, {"scene": SCENE, "size": 16}),
-    ("/v1/tradeoff", R.TradeoffRequest, {"scene": {"width": 16, "height": 16}, "knobs": {"msaa": [0]}, "repeats": 1}),
-]
-REFUSED = [
-    ("/v1/grade", R.GradeRequest, {"reference": {}}),
-    ("/v1/grade", R.GradeRequest, {"submission": {}, "reference": {}, "extra": 1}),
-    ("/v1/grade", R.GradeRequest, {"submission": {}, "reference": {}, "metric": "mse"}),
-    ("/v1/grade", R.GradeRequest, {"submission": {}, "reference": {}, "tolerance": 256}),
-    ("/v1/grade", R.GradeRequest, {"submission": {}, "reference": {}, "scenes": []}),
-    ("/v1/grade", R.GradeRequest, {"submission": {}, "reference": {}, "threshold": "high"}),
-    ("/v1/grade", R.GradeRequest, {"submission": {}, "reference": {"image": 5}}),  # a 500 once
-    ("/v1/grade", R.GradeRequest, {"submission": {}, "reference": {"images": [[None, None]]}}),
-    ("/v1/compare", R.CompareRequest, {"a": SCENE}),
-    ("/v1/compare", R.CompareRequest, {"a": SCENE, "b": SCENE, "c": SCENE}),
-    ("/v1/render/batch", R.BatchRequest, {"scenes": []}),
-    ("/v1/render/batch", R.BatchRequest, {"scenes": [SCENE], "zip": True}),
-    ("/v1/bake", R.BakeRequest, {"scene": SCENE, "size": 8}),
-    ("/v1/bake", R.BakeRequest, {"size": 16}),
-    ("/v1/tradeoff", R.TradeoffRequest, {"scene": {"width": 16, "height": 16}, "knobs": {"gamma": [1]}}),
-    ("/v1/tradeoff", R.TradeoffRequest, {"scene": {"width": 16, "height": 16}, "repeats": 10}),
-    ("/v1/tradeoff", R.TradeoffRequest, {"scene": {"width": 16, "height": 16}, "knobs": {"msaa": []}}),
-]
-
-
-@pytest.mark.parametrize("path, model, body", ACCEPTED, ids=[f"{p} {i}" for i, (p, _, _) in enumerate(ACCEPTED)])
-def test_what_the_routes_accept_the_models_accept(api, path, model, body):
-    model.model_validate(body)
-    r = api.post(path, json=body)
-    assert r.status_code in (200, 201), r.text[:300]
-
-
-@pytest.mark.parametrize("path, model, body", REFUSED, ids=[f"{p} {i}" for i, (p, _, _) in enumerate(REFUSED)])
-def test_what_the_routes_refuse_the_models_refuse(api, path, model, body):
-    with pytest.raises(ValidationError):
-        model.model_validate(body)
-    r = api.post(path, json=body)
-    assert r.status_code == 422 and r.json()["type"] == "validation_error", r.text[:300]
