@@ -17,7 +17,7 @@ step a function of its own:
    coverage and the float image, averaged down from a supersampled target.
 
 The passes measure (covered pixels); what a measure means to a user (a warning) is the
-caller's to say (server/worker/render_warnings.py).
+caller's to say (server/render/warnings.py).
 """
 
 from __future__ import annotations

@@ -6,7 +6,7 @@ next (programs, meshes, textures, vertex arrays, targets) are one
 server/gpu/passes.py in order (programs, mesh setup, frame, outline, mesh, skybox, resolve,
 read back); the bake (server/gpu/bake.py) draws on the same resources.  A
 :class:`RenderResult` carries measures only (covered pixels, triangles, the feature key):
-the warnings a user sees are the reporting caller's (server/worker/render_warnings.py).
+the warnings a user sees are the reporting caller's (server/render/warnings.py).
 
 ``programs``, ``meshes``, ``textures`` and ``ibl`` are the resources' caches, read by the
 GLSL harness, the benches and the tests.
