@@ -26,8 +26,8 @@ from server.assets.store import AssetStore
 from server.encode import encode_png
 from server.gpu.bake import bake
 from server.gpu.renderer import Renderer
-from server.quality.tradeoff import keep_baked
 from server.reference import reference_image
+from server.render.tradeoff import keep_baked
 from server.scene.baked import baked_scene
 from server.scene.parse import parse_scene
 from support.measure import interior

@@ -21,7 +21,8 @@ from server.assets.library import Assets
 from server.assets.store import AssetStore
 from server.config import Settings
 from server.gpu.renderer import Renderer
-from server.quality.tradeoff import check_request, measure
+from server.quality.requests import TradeoffRequest, parse
+from server.render.tradeoff import measure
 from server.scene.parse import parse_scene
 from support.grading_corpus import STANDARD_SCENES
 
@@ -82,11 +83,11 @@ def main() -> None:
         print("matplotlib is not installed (the docs extra: pip install -e '.[docs]'): tables only, no plots\n")
     assets = Assets(AssetStore(tempfile.mkdtemp(prefix="shadeplay-bench-")))
     settings = Settings()
-    parse = lambda d, prefix=(): parse_scene(d, settings, prefix=prefix, assets=assets)  # noqa: E731
+    parse_point = lambda d, prefix=(): parse_scene(d, settings, prefix=prefix, assets=assets)  # noqa: E731
     renderer = Renderer(assets=assets)
     for i, (name, fields) in enumerate(scenes.items(), start=1):
-        plan = check_request({"scene": fields | size, "repeats": args.repeats, **knobs}, parse)
-        result = measure(renderer, plan, parse)
+        plan = parse(TradeoffRequest, {"scene": fields | size, "repeats": args.repeats, **knobs}, settings, assets).plan
+        result = measure(renderer, plan, parse_point)
         where = ""
         if out is not None:
             path = out / f"tradeoff-{i}.png"

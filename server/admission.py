@@ -292,7 +292,7 @@ def pair_cost(reference, submission, assets=None, max_samples: int = MAX_SAMPLES
 
 
 def admit_grade(req: dict, settings, speed: Speed, assets=None) -> None:
-    """A grade (server.quality.grading.check_request's dict), before anything is queued:
+    """A grade (GradeRequest.request()'s dict, server/quality/requests.py), before anything is queued:
     each pair within one render timeout and, for a synchronous grade, all pairs within the
     long request timeout.  Scenes that do not parse are left to grade() (a failed entry)."""
     ref_spec, costs, seen = req["reference"], [], set()

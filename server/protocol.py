@@ -77,8 +77,8 @@ class GradePair(Job):
 
 @dataclass(frozen=True)
 class Tradeoff(Job):
-    """A whole sweep, checked by the web process (server/quality/tradeoff.py:
-    check_request), measured on one render process so that its times compare: the JSON
+    """A whole sweep, checked by the web process (server/quality/requests.py:
+    TradeoffRequest.plan), measured on one render process so that its times compare: the JSON
     answer of /v1/tradeoff."""
 
     plan: dict

@@ -11,21 +11,14 @@ with :func:`absent`: optional in the schema, and not nullable there.
 
 from __future__ import annotations
 
-from typing import Annotated, Any, Literal
+from typing import Annotated, Literal
 
 from pydantic import BaseModel, ConfigDict, Field
 from pydantic.json_schema import SkipJsonSchema
 
+from server.quality.metrics import Metric
+from server.quality.requests import absent
 from server.scene.schema import Attenuation, Conventions, Scene
-
-
-def _no_default(schema: dict) -> None:
-    schema.pop("default", None)
-
-
-def absent(description: str | None = None, **kwargs: Any) -> Any:
-    """A field that is left out of the body where it does not apply (not sent as null)."""
-    return Field(None, description=description, json_schema_extra=_no_default, **kwargs)
 
 
 class Answer(BaseModel):
@@ -212,8 +205,6 @@ class BakeResult(Answer):
 
 
 # --- grading -----------------------------------------------------------------------
-
-Metric = Literal["flip", "psnr", "max_abs", "ssim"]
 
 
 class Scores(Answer):

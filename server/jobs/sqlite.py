@@ -40,7 +40,8 @@ from pathlib import Path
 
 from server.disk import require_free
 from server.errors import RenderFailed, ShadeplayError, public_message
-from server.quality.grading import NothingGraded, check_request, grade
+from server.quality.grading import NothingGraded, grade
+from server.quality.requests import GradeRequest, parse
 
 log = logging.getLogger("shadeplay.jobs")
 
@@ -250,11 +251,11 @@ class SqliteJobs:
     async def _run_job(self, job_id: str, req: dict) -> None:
         service = self.service
         try:
-            # A stored request is checked again: one stored before a check existed (a
-            # threshold of 1e400) fails with that check's error instead of a result JSON
-            # cannot carry.
+            # A stored request is parsed again by the route's model: one stored before a check
+            # existed (a threshold of 1e400) fails with that check's error instead of a result
+            # JSON cannot carry.
             debug = req.pop("debug", None)
-            req = dict(check_request(req, self.settings.max_grade_scenes), debug=debug)
+            req = dict(parse(GradeRequest, req, self.settings).request(), debug=debug)
             # Like a synchronous grade: each pair rendered and compared on a render process.
             result = await grade(req, service, self.settings, self.assets,
                                  progress=lambda n: self._progress(job_id, n), concurrency=service.processes)

@@ -17,12 +17,10 @@ from __future__ import annotations
 
 import asyncio
 import copy
-import math
-import sys
-from typing import Any, Callable, Protocol
+from collections.abc import Callable
+from typing import Any, Protocol
 
-from server.errors import RenderFailed, ShadeplayError, invalid, is_int, public_message
-from server.quality.metrics import METRICS
+from server.errors import RenderFailed, ShadeplayError, public_message
 from server.scene.parse import asset_meta, parse_scene, scene_hash
 
 MAX_SCENES = 32
@@ -38,65 +36,6 @@ def overlay(base: Any, top: Any) -> Any:
             out[k] = overlay(out.get(k), v) if k in out else copy.deepcopy(v)
         return out
     return copy.deepcopy(top)
-
-
-def tolerance_of(body: dict) -> int:
-    """The request's "tolerance": 8-bit levels a pixel may differ by (default 2)."""
-    tolerance = body.get("tolerance", 2)
-    if not is_int(tolerance) or not 0 <= tolerance <= 255:
-        raise invalid(["tolerance"], "an integer number of 8-bit levels, 0 to 255")
-    return tolerance
-
-
-def finite_number(value: Any, loc: list) -> float:
-    """A JSON number that is finite as a float: 1e400 parses as inf and 10**400 has no float,
-    and either would make an answer JSON cannot carry (once a 500)."""
-    if isinstance(value, bool) or not isinstance(value, (int, float)):
-        raise invalid(loc, "a number")
-    try:
-        number = float(value)
-    except OverflowError:
-        number = math.inf
-    if not math.isfinite(number):
-        raise invalid(loc, f"a finite number, within ±{sys.float_info.max:.4g} (a float's range)")
-    return number
-
-
-def check_request(body: Any, max_scenes: int = MAX_SCENES) -> dict:
-    """The request's envelope (each scene is validated when it is graded)."""
-    if not isinstance(body, dict):
-        raise invalid([], "a grade request is a JSON object")
-    allowed = {"submission", "reference", "scenes", "metric", "threshold", "tolerance", "async"}
-    for k in body:
-        if k not in allowed:
-            raise invalid([k], f"unknown field; the fields are {', '.join(sorted(allowed))}")
-    for k in ("submission", "reference"):
-        if not isinstance(body.get(k), dict):
-            raise invalid([k], "required: an object of scene fields (or, for reference, {\"image\": id})")
-    scenes = body.get("scenes", [{}])
-    if not isinstance(scenes, list) or not scenes or not all(isinstance(s, dict) for s in scenes):
-        raise invalid(["scenes"], "a list of 1 to 32 scene objects")
-    if len(scenes) > max_scenes:
-        raise invalid(["scenes"], f"{len(scenes)} scenes is over the limit of {max_scenes} (SHADEPLAY_MAX_GRADE_SCENES)")
-    metric = body.get("metric", "flip")
-    if metric not in METRICS:
-        raise invalid(["metric"], f"one of {', '.join(METRICS)}")
-    threshold = finite_number(body.get("threshold", DEFAULT_THRESHOLDS[metric]), ["threshold"])
-    tolerance = tolerance_of(body)
-    run_async = body.get("async", False)
-    if not isinstance(run_async, bool):
-        raise invalid(["async"], "true (answer 202 with a job to poll) or false")
-    ref = body["reference"]
-    if "images" in ref and (not isinstance(ref["images"], list) or len(ref["images"]) != len(scenes)):
-        raise invalid(["reference", "images"], "one reference image id per scene")
-    # An id that is no string names no asset (the lookup would fail with a 500).
-    if ref.get("image") and not isinstance(ref["image"], str):
-        raise invalid(["reference", "image"], "an uploaded image asset's id (a string)")
-    for i, image_id in enumerate(ref.get("images") or []):
-        if image_id and not isinstance(image_id, str):
-            raise invalid(["reference", "images", i], "an uploaded image asset's id (a string)")
-    return {"submission": body["submission"], "reference": ref, "scenes": scenes, "metric": metric,
-            "threshold": threshold, "tolerance": tolerance, "async": run_async}
 
 
 class PairGrader(Protocol):

@@ -17,6 +17,7 @@ import base64
 import math
 from dataclasses import asdict, dataclass
 from functools import lru_cache
+from typing import Literal
 
 import numpy as np
 
@@ -24,6 +25,7 @@ from server.encode import encode_png
 
 PSNR_IDENTICAL_DB = 100.0
 METRICS = ("flip", "psnr", "max_abs", "ssim")
+Metric = Literal["flip", "psnr", "max_abs", "ssim"]  # METRICS as a type
 # Which way each metric passes: FLIP and max_abs at or below, PSNR and SSIM at or above.
 LOWER_IS_BETTER = {"flip": True, "max_abs": True, "psnr": False, "ssim": False}
 

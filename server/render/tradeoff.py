@@ -1,4 +1,4 @@
-"""The trade-off's render side: a checked plan (server/quality/tradeoff.py: check_request)
+"""The trade-off's render side: a checked plan (server/quality/requests.py: TradeoffRequest.plan)
 measured on one renderer, each setting against the float64 reference (docs/tradeoff.md).
 
 A "bake" knob bakes on the renderer's GPU side (server/gpu/bake.py, which stores nothing);

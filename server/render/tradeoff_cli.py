@@ -12,7 +12,7 @@ from server.assets.store import AssetStore
 from server.config import Settings
 from server.errors import ShadeplayError
 from server.gpu.renderer import Renderer
-from server.quality.tradeoff import check_request
+from server.quality.requests import TradeoffRequest, parse
 from server.render.tradeoff import measure
 from server.scene.parse import loads, parse_scene
 
@@ -53,10 +53,10 @@ def tradeoff_main(argv: list[str]) -> int:
     body = {"scene": loads(text), "repeats": args.repeats}
     if args.knobs:
         body["knobs"] = loads(args.knobs)
-    parse = lambda d, prefix=(): parse_scene(d, settings, prefix=prefix, assets=assets)  # noqa: E731
+    parse_point = lambda d, prefix=(): parse_scene(d, settings, prefix=prefix, assets=assets)  # noqa: E731
     try:
-        plan = check_request(body, parse)
-        result = measure(Renderer(assets=assets), plan, parse)
+        plan = parse(TradeoffRequest, body, settings, assets).plan
+        result = measure(Renderer(assets=assets), plan, parse_point)
     except ShadeplayError as exc:
         print(f"error: {exc.message}", file=sys.stderr)
         return 2

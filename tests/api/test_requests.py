@@ -80,6 +80,14 @@ REFUSED = [
     (R.TradeoffRequest, {"scene": S, "knobs": {"msaa": [0, 2, 4, 8], "tessellation": list(range(8)),
                                                "shading": ["flat", "phong"], "precision": ["rgba8", "rgba32f"]}},
      ["knobs"], "the knobs make 128 settings, over the limit of 96"),
+    # What the float64 reference cannot measure, and a point that is no scene.
+    (R.TradeoffRequest, {"scene": {**S, "shader": {"fragment": "void main() {}"}}}, ["scene", "mesh"], "a sphere mesh and no shader"),
+    (R.TradeoffRequest, {"scene": {**S, "material": {"diffuse_map": "builtin:checker"}}}, ["scene", "material"], "leave the maps out"),
+    (R.TradeoffRequest, {"scene": {**S, "material": {"bump_map": {"texture": "builtin:checker"}}}}, ["scene", "material"], "leave the maps out"),
+    (R.TradeoffRequest, {"scene": {**S, "environment": {"cubemap": "builtin:studio"}}}, ["scene", "environment", "cubemap"],
+     "builtin:sky only"),
+    (R.TradeoffRequest, {"scene": {**S, "quality": {"precision": "rgba32f", "png_bits": 16}}, "knobs": {"precision": ["rgba32f", "rgba8"]}},
+     ["knobs"], "the setting {'precision': 'rgba8'} gives an invalid scene: knobs.quality.png_bits"),
 ]
 
 
@@ -161,3 +169,10 @@ def test_a_sweep_is_planned_in_the_knobs_order():
     default = R.parse(R.TradeoffRequest, {"scene": S}, LIMITS).plan
     assert len(default["points"]) == 2 * 2 * 3 * 3 * 2
     assert R.parse(R.TradeoffRequest, {"scene": S, "knobs": None}, LIMITS).plan["points"] == default["points"]
+    # A glossy environment's default sweep: its methods, at fewer other settings.
+    glossy = {**S, "environment": {"cubemap": "builtin:sky", "reflect": {"roughness": 0.5}}}
+    points = R.parse(R.TradeoffRequest, {"scene": glossy}, LIMITS).plan["points"]
+    assert len(points) == 2 * 2 * 4 and list(points[0]["settings"]) == ["msaa", "tessellation", "environment"]
+    # Each value as sent: msaa 4.0 is a point's setting as written.
+    sent = R.parse(R.TradeoffRequest, {"scene": S, "knobs": {"msaa": [4.0]}}, LIMITS).plan["points"]
+    assert [p["settings"] for p in sent] == [{"msaa": 4.0}] and isinstance(sent[0]["settings"]["msaa"], float)

@@ -320,18 +320,19 @@ def test_prefilter_levels_bracket_the_roughness():
 def test_split_sum_and_monte_carlo_are_points_of_the_trade(renderer):
     """/v1/tradeoff's sweep of a GGX sphere under the sky: the split sum is the fast point,
     Monte Carlo the accurate one as its samples grow (docs/tradeoff.md has the figures)."""
-    from server.quality.tradeoff import check_request
+    from server.config import get_settings
+    from server.quality.requests import TradeoffRequest, parse
     from server.render.tradeoff import measure
     from server.scene.parse import parse_scene
 
-    def parse(d, prefix):
+    def parse_point(d, prefix):
         return parse_scene(d, prefix=prefix)
 
     body = {"scene": {"lighting": "ggx", "lights": [], "width": 32, "height": 32,
                       "material": {"metallic": 1.0, "diffuse": GOLD, "roughness": 0.5},
                       "environment": {"cubemap": "builtin:sky", "skybox": False, "reflect": {}}},
             "knobs": {"environment": ["prefiltered", 4, 64]}, "repeats": 1}
-    out = measure(renderer, check_request(body, parse), parse)
+    out = measure(renderer, parse(TradeoffRequest, body, get_settings()).plan, parse_point)
     points = {str(p["settings"]["environment"]): p for p in out["points"]}
     assert points["prefiltered"]["time_ms"] < points["64"]["time_ms"]
     assert points["64"]["rmse"] < points["4"]["rmse"]

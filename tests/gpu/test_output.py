@@ -150,10 +150,11 @@ def test_a_student_fragment_shader_writes_its_own_output():
 
 
 def test_the_tradeoff_reference_and_grading_see_the_transformed_image(renderer, assets):
-    from server.quality.grading import check_request, grade
+    from server.quality.grading import grade
+    from server.quality.requests import GradeRequest, parse
+    from server.reference.output import apply_output
     from server.render.grading import PngPairs
     from server.render.tradeoff import reference
-    from server.reference.output import apply_output
 
     plain = scene(width=16, height=16)
     srgb = scene(width=16, height=16, output={"transform": "srgb"})
@@ -169,8 +170,9 @@ def test_the_tradeoff_reference_and_grading_see_the_transformed_image(renderer, 
         return renderer.render(s).png(8)
 
     def run(submission, reference_fields):
-        request = check_request({"submission": submission, "reference": reference_fields,
-                                 "scenes": [{"width": 48, "height": 48}], "metric": "max_abs", "threshold": 2})
+        request = parse(GradeRequest, {"submission": submission, "reference": reference_fields,
+                                       "scenes": [{"width": 48, "height": 48}], "metric": "max_abs", "threshold": 2},
+                        get_settings()).request()
         return asyncio.run(grade(request, PngPairs(render, assets), get_settings(), assets))
 
     both = {"output": {"transform": "aces"}}

@@ -20,7 +20,7 @@ from server.admission import (
 )
 from server.config import Settings
 from server.errors import ShadeplayError
-from server.quality.tradeoff import check_request
+from server.quality.requests import TradeoffRequest, parse
 from server.scene.parse import parse_scene
 from tests.grading_corpus import CASES, STANDARD_SCENES
 
@@ -225,16 +225,17 @@ def test_many_jobs_are_refused_against_the_long_request_timeout():
 
 
 def test_a_sweep_is_the_sum_of_its_renders_and_its_reference():
-    parse = lambda d, prefix=(): parse_scene(d, SETTINGS, prefix=prefix)
-    small = check_request({"scene": {"width": 64, "height": 64}, "repeats": 2, "knobs": {"msaa": [0, 4]}}, parse)
-    cost = adm.sweep_cost(small, parse)
-    runs = sum(render_cost(parse(p["scene"])).ms * 3 for p in small["points"])
+    parse_point = lambda d, prefix=(): parse_scene(d, SETTINGS, prefix=prefix)
+    small = parse(TradeoffRequest, {"scene": {"width": 64, "height": 64}, "repeats": 2, "knobs": {"msaa": [0, 4]}},
+                  SETTINGS).plan
+    cost = adm.sweep_cost(small, parse_point)
+    runs = sum(render_cost(parse_point(p["scene"])).ms * 3 for p in small["points"])
     assert cost.ms == pytest.approx(runs + adm.REFERENCE_RAY_MS["plain"] * 16 * 64 * 64)
-    admit_tradeoff(small, parse, SETTINGS, Speed())
+    admit_tradeoff(small, parse_point, SETTINGS, Speed())
     # The lecture's glossy lobe in the float64 reference: 256² × 16 rays × 0.5 ms = 524 s.
     glossy = {"width": 256, "height": 256, "lights": [],
               "environment": {"cubemap": "builtin:sky", "skybox": False, "reflect": {"roughness": 0.5}}}
-    plan = check_request({"scene": glossy, "repeats": 1, "knobs": {"environment": ["prefiltered"]}}, parse)
+    plan = parse(TradeoffRequest, {"scene": glossy, "repeats": 1, "knobs": {"environment": ["prefiltered"]}}, SETTINGS).plan
     with pytest.raises(ShadeplayError) as exc:
-        admit_tradeoff(plan, parse, SETTINGS, Speed())
+        admit_tradeoff(plan, parse_point, SETTINGS, Speed())
     assert exc.value.loc == ["scene", "width"] and "SHADEPLAY_TRADEOFF_TIMEOUT_S = 300 s" in exc.value.message

@@ -8,9 +8,11 @@ import asyncio
 import numpy as np
 import pytest
 
+from server.config import Settings
 from server.encode import encode_png
-from server.quality.grading import check_request, grade
+from server.quality.grading import grade
 from server.quality.metrics import compare, identical
+from server.quality.requests import GradeRequest, parse
 from server.render.grading import PngPairs
 
 
@@ -32,10 +34,13 @@ class Counting:
         return encode_png(np.full((scene.height, scene.width, 3), level, np.uint8))
 
 
-def run(body, render):
-    from server.config import Settings
+def checked(body: dict) -> dict:
+    """The grade request as the route and the job backends take it."""
+    return parse(GradeRequest, body, Settings()).request()
 
-    return asyncio.run(grade(check_request(body), PngPairs(render, None), Settings(), None))
+
+def run(body, render):
+    return asyncio.run(grade(checked(body), PngPairs(render, None), Settings(), None))
 
 
 def test_equal_submission_is_rendered_once_and_repeated_scenes_once():
@@ -68,7 +73,7 @@ def test_a_reference_image_id_that_is_no_string_is_refused_by_field(reference, l
 
     scenes = [{}] * len(reference.get("images", [None]))
     with pytest.raises(ShadeplayError) as e:
-        check_request({"submission": {}, "reference": reference, "scenes": scenes})
+        checked({"submission": {}, "reference": reference, "scenes": scenes})
     assert e.value.status == 422 and e.value.loc == loc and "a string" in str(e.value)
 
 
@@ -125,6 +130,6 @@ def test_a_threshold_is_a_finite_number(value):
     from server.errors import ShadeplayError
 
     with pytest.raises(ShadeplayError) as e:
-        check_request({"submission": {}, "reference": {}, "threshold": value})
+        checked({"submission": {}, "reference": {}, "threshold": value})
     assert e.value.loc == ["threshold"]
-    assert check_request({"submission": {}, "reference": {}, "threshold": 10**300})["threshold"] == 1e300
+    assert checked({"submission": {}, "reference": {}, "threshold": 10**300})["threshold"] == 1e300
