@@ -23,6 +23,10 @@ x-shadeplay: &shadeplay
     SHADEPLAY_REDIS_PASSWORD_FILE: /run/secrets/redis_password
     SHADEPLAY_WORKERS: "2"
     LP_NUM_THREADS: "2"
+    # A bearer token on every /v1 route (docs/security.md), from a file on the shared data
+    # volume that every replica re-reads when it changes (docs/deploy.md: adding a token).
+    SHADEPLAY_AUTH: required
+    SHADEPLAY_TOKENS_FILE: /data/tokens.json
   secrets: [redis_password]
   volumes:
     - assets:/data

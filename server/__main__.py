@@ -1,6 +1,7 @@
 """python -m server [serve] [--host H] [--port P] [--workers N] · python -m server schema
 · python -m server worker (a Redis/RQ queue worker, with SHADEPLAY_REDIS_URL)
-· python -m server tradeoff scene.json [--repeats N] [--knobs JSON] [--json]"""
+· python -m server tradeoff scene.json [--repeats N] [--knobs JSON] [--json]
+· python -m server token add|list|revoke|import ... (bearer tokens: server/auth/cli.py)"""
 
 from __future__ import annotations
 
@@ -11,11 +12,15 @@ import sys
 
 def main(argv: list[str] | None = None) -> int:
     argv = list(sys.argv[1:] if argv is None else argv)
-    command = argv.pop(0) if argv and argv[0] in ("serve", "schema", "worker", "tradeoff") else "serve"
+    command = argv.pop(0) if argv and argv[0] in ("serve", "schema", "worker", "tradeoff", "token") else "serve"
     if command == "tradeoff":
         from server.render.tradeoff_cli import tradeoff_main
 
         return tradeoff_main(argv)
+    if command == "token":
+        from server.auth.cli import token_main
+
+        return token_main(argv)
     if command == "schema":
         from server.api.meta import scene_json_schema
 

@@ -10,7 +10,7 @@ import uuid
 from contextlib import asynccontextmanager
 from pathlib import Path
 
-from fastapi import FastAPI, Request
+from fastapi import Depends, FastAPI, Request
 from fastapi.openapi.docs import get_redoc_html, get_swagger_ui_html
 from fastapi.openapi.utils import get_openapi
 from fastapi.staticfiles import StaticFiles
@@ -18,9 +18,12 @@ from fastapi.staticfiles import StaticFiles
 from server import __version__
 from server.api import assets, bake, batch, errors, grade, health, meta, render, shader, tradeoff
 from server.api.deadline import Deadline
-from server.api.openapi import document
+from server.api.openapi import AUTHENTICATED, document
+from server.api.openapi import errors as documented_errors
 from server.assets.library import Assets
 from server.assets.store import AssetStore
+from server.auth.http import identify
+from server.auth.tokens import TokenStore
 from server.config import Settings, get_settings
 from server.jobs import make_jobs
 from server.logs import configure_logging, request_id_var
@@ -103,6 +106,9 @@ def create_app(settings: Settings | None = None) -> FastAPI:
     app.state.assets = Assets(AssetStore(settings.asset_dir))
     # The job backend, picked once: SQLite, or the Redis queue with SHADEPLAY_REDIS_URL.
     app.state.jobs = jobs = make_jobs(settings, app.state.assets)
+    # Who is asking (server/auth/): the token store, opened now so that a tokens file that
+    # does not parse stops the start; none when auth is off.
+    app.state.tokens = TokenStore.open(settings) if settings.auth_mode != "off" else None
     errors.install(app)
     # Inside request_context (added after it, so it wraps this): a 504 from here is logged
     # and counted like any other answer.
@@ -123,6 +129,8 @@ def create_app(settings: Settings | None = None) -> FastAPI:
         route = request.scope.get("route")
         label = getattr(route, "path", None) or "unmatched"
         metrics.requests.labels(request.method, label, str(response.status_code)).inc()
+        # The caller's name where a route resolved one (server/auth/http.py), never the token.
+        identity = getattr(request.state, "identity", None)
         access_log.info(
             "request",
             extra={
@@ -131,11 +139,16 @@ def create_app(settings: Settings | None = None) -> FastAPI:
                 "status": response.status_code,
                 "duration_ms": round((time.perf_counter() - t0) * 1e3, 3),
                 "request_id": rid,
+                "identity": identity.name if identity is not None else None,
             },
         )
         return response
 
-    for module in (render, batch, shader, assets, bake, grade, tradeoff, meta, health):
+    # Every /v1 route but the schema and the materials needs an identity; health.py's
+    # /healthz and /metrics need an admin's (server/auth/http.py).
+    for module in (render, batch, shader, assets, bake, grade, tradeoff):
+        app.include_router(module.router, dependencies=[Depends(identify)], responses=documented_errors(*AUTHENTICATED))
+    for module in (meta, health):
         app.include_router(module.router)
 
     # FastAPI's self-hosting recipe: Swagger UI and ReDoc from static/vendor/ (built by

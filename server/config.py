@@ -94,6 +94,14 @@ class Settings(BaseSettings):
     log_format: str = Field("json", pattern="^(json|text)$")
     log_level: str = "INFO"
 
+    # Who may ask (docs/security.md): "off" (every caller is the local admin), "optional"
+    # (a token names the caller; without one, an anonymous student) or "required" (a
+    # bearer token on every /v1 route but the schema and materials).  Unset: off when the
+    # service listens on a loopback address only, else required.
+    auth: str | None = Field(None, pattern="^(|off|optional|required)$")
+    # Tokens in this JSON file (re-read when it changes) instead of the jobs database.
+    tokens_file: str | None = None
+
     # Test-only hooks (X-Shadeplay-Test-* headers that make a render sleep or its
     # process die).  Off unless a test turns them on; never enable in production.
     test_hooks: bool = False
@@ -112,6 +120,13 @@ class Settings(BaseSettings):
                 f"SHADEPLAY_RENDER_TIMEOUT_S ({self.render_timeout_s:g})"
             )
         return self
+
+    @property
+    def auth_mode(self) -> str:
+        """SHADEPLAY_AUTH, or its default for ``host``: off on loopback, else required."""
+        if self.auth:
+            return self.auth
+        return "off" if self.host.strip("[]") in LOOPBACK else "required"
 
     def render_memory_limit_mb(self) -> int:
         """SHADEPLAY_RENDER_MEMORY_MB, or its default for this machine."""
@@ -144,6 +159,8 @@ def render_memory_default_mb(workers: int) -> int:
     web process (and the CPU pool), so that all of them at their limits still fit."""
     return max(1024, machine_memory_mb() * 3 // 4 // (workers + 1))
 
+
+LOOPBACK = frozenset({"127.0.0.1", "::1", "localhost"})
 
 # Routes whose work is many renders or a sweep: they get SHADEPLAY_LONG_REQUEST_TIMEOUT_S.
 LONG_ROUTES = frozenset({"/v1/render/batch", "/v1/grade", "/v1/tradeoff"})

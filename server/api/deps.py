@@ -7,6 +7,8 @@ from typing import Annotated
 from fastapi import Depends, Request
 
 from server.assets.library import Assets
+from server.auth.http import identify, require_admin
+from server.auth.identity import Identity
 from server.config import Settings
 from server.errors import ShadeplayError
 from server.jobs import Jobs
@@ -60,3 +62,6 @@ SettingsDep = Annotated[Settings, Depends(get_app_settings)]
 MetricsDep = Annotated[Metrics, Depends(get_metrics)]
 JobsDep = Annotated[Jobs, Depends(get_jobs)]
 CpuDep = Annotated[CpuPool, Depends(get_cpu)]
+# Who is asking (server/auth/http.py): any identity, or an admin's.
+IdentityDep = Annotated[Identity, Depends(identify)]
+AdminDep = Annotated[Identity, Depends(require_admin)]

@@ -3,12 +3,13 @@
 
 from __future__ import annotations
 
-from fastapi import APIRouter, Request, Response
+from fastapi import APIRouter, Depends, Request, Response
 from fastapi.responses import JSONResponse
 
 from server.api.deps import JobsDep, MetricsDep, PoolDep
 from server.api.models import Health, Liveness, Readiness
-from server.api.openapi import RENDERS, errors
+from server.api.openapi import ADMIN, RENDERS, errors
+from server.auth.http import require_admin
 from server.errors import ShadeplayError
 
 router = APIRouter(tags=["health"])
@@ -23,7 +24,12 @@ async def livez(request: Request, jobs: JobsDep) -> JSONResponse:
     return JSONResponse({"status": "alive", "render_processes": pool.alive if pool is not None else 0, "jobs": jobs.name})
 
 
-@router.get("/healthz", operation_id="getHealth", response_model=Health, responses=errors(*RENDERS))
+# /healthz and /metrics say how the service runs (pids, GL, traffic): admins only, unless auth is off.
+ADMIN_ONLY = [Depends(require_admin)]
+
+
+@router.get("/healthz", operation_id="getHealth", response_model=Health, dependencies=ADMIN_ONLY,
+            responses=errors(*ADMIN, *RENDERS))
 async def healthz(pool: PoolDep) -> JSONResponse:
     # Asked of a live worker, so a service whose render processes cannot answer is not "ok".
     info = await pool.info()
@@ -42,7 +48,8 @@ async def readyz(pool: PoolDep, jobs: JobsDep) -> JSONResponse:
     return JSONResponse({"status": "ready", "rendered": pool.rendered})
 
 
-@router.get("/metrics", operation_id="getMetrics", response_class=Response,
-            responses={200: {"description": "Prometheus' text format", "content": {"text/plain": {"schema": {"type": "string"}}}}})
+@router.get("/metrics", operation_id="getMetrics", response_class=Response, dependencies=ADMIN_ONLY,
+            responses={200: {"description": "Prometheus' text format", "content": {"text/plain": {"schema": {"type": "string"}}}},
+                       **errors(*ADMIN)})
 async def metrics(m: MetricsDep) -> Response:
     return Response(m.render(), media_type=m.content_type)

@@ -55,6 +55,9 @@ def header(description: str, required: bool = False) -> dict:
 
 # What each error status means, whichever route answers it (the Error's "type" says which case).
 ERRORS = {
+    401: "unauthorized: no bearer token where this deployment needs one, or a token it does not know (unknown, "
+         "revoked or malformed); WWW-Authenticate says which",
+    403: "forbidden: the token's role is too low for this route (insufficient_scope)",
     404: "not found: unknown_asset, unknown_job",
     413: "body_too_large (SHADEPLAY_MAX_BODY_BYTES, SHADEPLAY_MAX_UPLOAD_BYTES) or too_large (an upload's mesh "
          "or image over its limit)",
@@ -69,6 +72,11 @@ ERRORS = {
          "(SHADEPLAY_RENDER_TIMEOUT_S)",
 }
 RETRY_AFTER = {"Retry-After": header("seconds to wait before retrying", required=True)}
+WWW_AUTHENTICATE = {"WWW-Authenticate": header('the bearer challenge: Bearer realm="shadeplay", '
+                                                'with error="invalid_token" or "insufficient_scope" where one applies',
+                                                required=True)}
+AUTHENTICATED = (401,)  # a route that needs an identity (server/auth/http.py)
+ADMIN = (401, 403)  # a route for admins only
 BODY = (413, 422)  # a route that reads a body
 RENDERS = (502, 503, 504)  # a route that waits on a render process
 
@@ -81,6 +89,8 @@ def errors(*statuses: int) -> dict[int, dict]:
         out[status] = {"model": Error, "description": ERRORS[status]}
         if status in (503, 507):
             out[status]["headers"] = RETRY_AFTER
+        if status in (401, 403):
+            out[status]["headers"] = WWW_AUTHENTICATE
     return out
 
 
@@ -198,7 +208,20 @@ def document(spec: dict, settings: Settings) -> dict:
                 if "application/json" in content:
                     answer["content"] = dict(sorted(content.items(), key=lambda item: item[0] != "application/json"))
     spec["components"]["schemas"] = dict(sorted(schemas.items()))
+    if settings.auth_mode == "off":
+        _without_auth(spec)
     return spec
+
+
+def _without_auth(spec: dict) -> None:
+    """With auth off every caller is the local admin: no operation takes a token or answers
+    401 or 403, so the document (this deployment's, as its limits are) says none does."""
+    spec["components"].pop("securitySchemes", None)
+    for path in spec.get("paths", {}).values():
+        for op in path.values():
+            op.pop("security", None)
+            for status in ("401", "403"):
+                op["responses"].pop(status, None)
 
 
 def operation_ids(spec: dict) -> Iterable[str]:

@@ -1,0 +1,31 @@
+"""The caller of a request: a name and a role, the roles ranked student < instructor < admin."""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+from typing import Literal, get_args
+
+Role = Literal["student", "instructor", "admin"]
+ROLES: tuple[str, ...] = get_args(Role)
+RANK = {role: rank for rank, role in enumerate(ROLES)}
+
+
+@dataclass(frozen=True)
+class Identity:
+    """Who sent a request.  ``anonymous``: no token was sent (auth "optional")."""
+
+    name: str
+    role: Role
+    anonymous: bool = False
+
+    def __post_init__(self) -> None:
+        if self.role not in RANK:
+            raise ValueError(f"unknown role {self.role!r}: one of {', '.join(ROLES)}")
+
+    def at_least(self, role: str) -> bool:
+        """Whether this identity's role ranks at or above ``role``."""
+        return RANK[self.role] >= RANK[role]
+
+
+LOCAL = Identity("local", "admin")
+ANONYMOUS = Identity("anonymous", "student", anonymous=True)
