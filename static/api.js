@@ -1,4 +1,7 @@
 // The REST API, as the playground uses it.  Every error is the service's one JSON shape.
+// Every request carries the tab's token when it has one, and a 401 asks for one (auth.js).
+
+import { tokenNeeded, withToken } from "./auth.js";
 
 export class ApiError extends Error {
   constructor(body, status) {
@@ -9,37 +12,48 @@ export class ApiError extends Error {
   }
 }
 
-// The response, or its error as an ApiError (a body that is not JSON, say from a proxy,
-// becomes an "http_error").
-async function checked(response) {
-  if (response.ok) return response;
-  let payload;
+// An error response's body (one that is not JSON, say from a proxy, becomes an "http_error").
+async function errorBody(response) {
   try {
-    payload = await response.json();
+    return await response.json();
   } catch {
-    payload = { type: "http_error", message: `HTTP ${response.status}` };
+    return { type: "http_error", message: `HTTP ${response.status}` };
   }
-  throw new ApiError(payload, response.status);
+}
+
+// fetch with the tab's token: the response if it is ok, else its error as an ApiError.  A 401
+// "unauthorized" waits for a token (asked once however many requests wait) and sends again;
+// a 403 "forbidden" is an error like any other.
+async function send(path, init = {}) {
+  for (;;) {
+    const { init: authorized, token } = withToken(init);
+    const response = await fetch(path, authorized);
+    if (response.ok) return response;
+    const body = await errorBody(response);
+    const error = new ApiError(body, response.status);
+    if (response.status !== 401 || body.type !== "unauthorized") throw error;
+    await tokenNeeded({ sent: token, response, message: body.message, error, signal: init.signal });
+  }
 }
 
 export async function postJson(path, body, signal) {
-  return checked(await fetch(path, {
+  return send(path, {
     method: "POST",
     headers: { "Content-Type": "application/json" },
     body: JSON.stringify(body),
     signal,
-  }));
+  });
 }
 
 export async function getJson(path) {
-  return (await checked(await fetch(path))).json();
+  return (await send(path)).json();
 }
 
 export async function uploadAsset(file, kind) {
   const form = new FormData();
   form.append("file", file);
   if (kind) form.append("kind", kind);
-  return (await checked(await fetch("/v1/assets", { method: "POST", body: form }))).json();
+  return (await send("/v1/assets", { method: "POST", body: form })).json();
 }
 
 // "draw;dur=3.1, encode;dur=2.0" -> {draw: 3.1, encode: 2.0}

@@ -23,6 +23,7 @@ import { shaderPanel } from "./app/shader-panel.js";
 import { comparePanel } from "./app/compare.js";
 import { tradeoffPanel } from "./app/tradeoff-panel.js";
 import { assetsPanel } from "./app/assets-panel.js";
+import { session } from "./app/session.js";
 
 export { curlCommand } from "./app/toolbar.js";
 
@@ -45,11 +46,15 @@ comparePanel(app);
 tradeoffPanel(app);
 const assets = assetsPanel(app);
 
-try {
-  await assets.load();
-} catch (e) {
-  app.showApiError(e);
+async function loadAssets() {
+  try {
+    await assets.load();
+  } catch (e) {
+    app.showApiError(e);
+  }
 }
+session(async () => { await loadAssets(); app.form.render(); app.live.refresh(); });
+await loadAssets();
 if (hashed.shader) await app.shaderPanel.restore(hashed.shader);
 app.form.render();
 $("scene").value = JSON.stringify(state.scene, null, 2);

@@ -2,6 +2,7 @@
 // render now.  Undo and redo are history.js's.
 
 import { postJson } from "../api.js";
+import { storedToken } from "../auth.js";
 import { encodeShader, writeHash } from "../share.js";
 import { $, say } from "./dom.js";
 
@@ -9,9 +10,11 @@ function shellQuote(s) {
   return `'${s.replace(/'/g, "'\\''")}'`;
 }
 
-// The curl command that POSTs this body to the service and saves the PNG.
+// The curl command that POSTs this body to the service and saves the PNG.  With a token in
+// the tab, the command reads it from $SHADEPLAY_TOKEN: a copied command never holds it.
 export function curlCommand(body) {
-  return `curl -sS -X POST ${shellQuote(`${location.origin}/v1/render`)} -H 'Content-Type: application/json' --data-binary ${shellQuote(JSON.stringify(body))} -o shadeplay.png`;
+  const auth = storedToken() ? ` -H "Authorization: Bearer $SHADEPLAY_TOKEN"` : "";
+  return `curl -sS -X POST ${shellQuote(`${location.origin}/v1/render`)}${auth} -H 'Content-Type: application/json' --data-binary ${shellQuote(JSON.stringify(body))} -o shadeplay.png`;
 }
 
 // app: {state, schema, form, requests, image, live, changed, showApiError, pg}.
