@@ -116,12 +116,15 @@ class CpuJob:
 class IngestUpload(CpuJob):
     """A multipart upload spooled to ``path`` -> (created, the stored asset's answer)
     (server/assets/upload.py: ingest_upload); ``limits``: max_upload_bytes,
-    max_texture_side, max_mesh_faces."""
+    max_texture_side, max_mesh_faces.  ``owner``: who uploads it (an identity's name);
+    ``may_share``: whether their role may ask for ``shared=true``."""
 
     path: str
     content_type: str
     limits: dict
     root: str
+    owner: str | None = None
+    may_share: bool = False
 
 
 @dataclass(frozen=True)
@@ -132,6 +135,7 @@ class StoreImage(CpuJob):
     root: str
     pixels: np.ndarray
     as_png: bool
+    owner: str | None = None  # who baked it (an identity's name)
 
 
 @dataclass

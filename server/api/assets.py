@@ -1,4 +1,6 @@
-"""POST /v1/assets (multipart upload) and GET /v1/assets/{id} (metadata)."""
+"""POST /v1/assets (multipart upload), GET /v1/assets (the caller's list), GET /v1/assets/{id}
+(metadata) and DELETE /v1/assets/{id}; each caller sees the built-ins, its own uploads and
+the shared ones (docs/uploads.md, "Who owns an asset")."""
 
 from __future__ import annotations
 
@@ -8,10 +10,10 @@ import os
 from typing import Annotated
 
 from fastapi import APIRouter, Path, Request
-from fastapi.responses import JSONResponse
+from fastapi.responses import JSONResponse, Response
 
 from server.api.body import read_body
-from server.api.deps import AssetsDep, CpuDep, SettingsDep
+from server.api.deps import AssetsDep, CpuDep, JobsDep, SettingsDep
 from server.api.models import Asset, AssetList
 from server.api.openapi import BODY, errors, form_body
 from server.api.requests import AssetUpload
@@ -41,7 +43,7 @@ AssetId = Annotated[str, Path(description='"sha256:<64 hex>" of an upload, or "b
         201: {"description": "stored: its metadata, and what ingest repaired", "links": ASSET_LINK},
         200: {"model": Asset, "description": "already stored (the same content): its metadata, and this file's repairs",
               "links": ASSET_LINK},
-        **errors(*BODY, 503, 507),
+        **errors(*BODY, 403, 503, 507),  # 403: shared=true from a student
     },
 )
 async def upload(request: Request, cpu: CpuDep, assets: AssetsDep, settings: SettingsDep) -> JSONResponse:
@@ -63,7 +65,9 @@ async def upload(request: Request, cpu: CpuDep, assets: AssetsDep, settings: Set
     path = await asyncio.to_thread(spool, root, body)
     del body
     try:
-        created, answer = await cpu.run(IngestUpload(path, request.headers["content-type"], limits, root))
+        identity = assets.identity
+        created, answer = await cpu.run(IngestUpload(path, request.headers["content-type"], limits, root,
+                                                     owner=identity.name, may_share=identity.at_least("instructor")))
     finally:
         await asyncio.to_thread(os.unlink, path)
     return JSONResponse(answer, status_code=201 if created else 200)
@@ -77,4 +81,20 @@ async def list_assets(assets: AssetsDep) -> JSONResponse:
 
 @router.get("/v1/assets/{asset_id}", operation_id="getAsset", response_model=Asset, responses=errors(404))
 async def asset_meta(asset_id: AssetId, assets: AssetsDep) -> JSONResponse:
+    # Another's upload is the 404 of an id never stored (server/assets/library.py: Visible).
     return JSONResponse(assets.meta(asset_id))
+
+
+@router.delete("/v1/assets/{asset_id}", operation_id="deleteAsset", status_code=204, response_class=Response,
+               responses={204: {"description": "the caller no longer owns it; its file goes with its last owner, "
+                                               "once no stored job needs it"}, **errors(403, 404)})
+async def delete_asset(asset_id: AssetId, assets: AssetsDep, jobs: JobsDep) -> Response:
+    assets.meta(asset_id)  # 404 first, for an upload the caller cannot see
+    needed = not asset_id.startswith(builtin.BUILTIN) and await jobs.asset_in_use(asset_id)
+    await asyncio.to_thread(assets.delete, asset_id, needed)
+    # Uploads deleted earlier while a job named them go once no stored job does (few, and rare).
+    kept = await asyncio.to_thread(assets.released)
+    done = [i for i in kept if not await jobs.asset_in_use(i)]
+    if done:
+        await asyncio.to_thread(assets.drop_released, done)
+    return Response(status_code=204)

@@ -1,7 +1,7 @@
 """POST /v1/bake: a static scene's lighting into a texture of its mesh's UVs (docs/bake.md).
 
-The map is stored as an image asset (content-addressed, like an upload), and the answer
-says its id and the scene that shows it: unlit, the map as diffuse map.
+The map is stored as an image asset (content-addressed, like an upload, and the baker's),
+and the answer says its id and the scene that shows it: unlit, the map as diffuse map.
 """
 
 from __future__ import annotations
@@ -46,7 +46,7 @@ async def bake(request: Request, pool: PoolDep, cpu: CpuDep, settings: SettingsD
     pixels, meta = await pool.bake(scene, body.size)
     # Hashing, compressing and writing the map (and its PNG) run in a CPU worker, not on the loop.
     as_png = "image/png" in request.headers.get("accept", "")
-    asset_id, created, asset, png = await cpu.run(StoreImage(root, pixels, as_png))
+    asset_id, created, asset, png = await cpu.run(StoreImage(root, pixels, as_png, owner=assets.identity.name))
     del pixels
     status = 201 if created else 200
     if as_png:

@@ -46,8 +46,10 @@ def get_metrics(request: Request) -> Metrics:
     return request.app.state.metrics
 
 
-def get_assets(request: Request) -> Assets:
-    return request.app.state.assets
+async def get_assets(request: Request, identity: Annotated[Identity, Depends(identify)]) -> Assets:
+    """The assets the caller may see (server/assets/library.py: Visible): a scene naming
+    another's upload is refused as an unknown id, by every route that parses one."""
+    return request.app.state.assets.visible_to(identity)
 
 
 def get_jobs(request: Request) -> Jobs:

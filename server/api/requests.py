@@ -143,6 +143,8 @@ class AssetUpload(BaseModel):
     ny: bytes | SkipJsonSchema[None] = absent("cube face -Y")
     pz: bytes | SkipJsonSchema[None] = absent("cube face +Z")
     nz: bytes | SkipJsonSchema[None] = absent("cube face -Z")
+    shared: Literal["true", "false"] | SkipJsonSchema[None] = absent(
+        "true: every caller sees and renders with it (instructors and admins only; a student's is 403)")
 
 
 # Every JSON request body the document describes (server/api/openapi.py registers them).

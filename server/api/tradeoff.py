@@ -2,6 +2,8 @@
 
 from __future__ import annotations
 
+import asyncio
+
 from fastapi import APIRouter, Request
 from fastapi.responses import JSONResponse
 
@@ -23,4 +25,8 @@ async def tradeoff(request: Request, pool: PoolDep, settings: SettingsDep, asset
     # The whole sweep runs on one render process within SHADEPLAY_TRADEOFF_TIMEOUT_S.
     parse_point = lambda d, prefix=(): parse_scene(d, settings, prefix=prefix, assets=assets)
     admit_tradeoff(plan, parse_point, settings, Speed.of(pool), assets)
-    return JSONResponse(await pool.tradeoff(plan, settings.tradeoff_timeout_s))
+    answer = await pool.tradeoff(plan, settings.tradeoff_timeout_s)
+    for point in answer["points"]:  # a baked setting's map, stored by the render process, is the caller's
+        if point["settings"].get("bake"):
+            await asyncio.to_thread(assets.claim, point["scene"]["material"]["diffuse_map"])
+    return JSONResponse(answer)

@@ -22,6 +22,7 @@ from typing import Any
 
 import numpy as np
 
+from server.assets.owners import Owners
 from server.errors import ShadeplayError
 from server.lru import LRU
 
@@ -107,6 +108,7 @@ class AssetStore:
         # process (a texture, once on the GPU, is read from here again only when evicted there).
         self._cache: LRU[tuple[dict, dict[str, np.ndarray]]] = LRU(cache_bytes, weigh=_array_bytes)
         self._meta: LRU[dict] = LRU(1024)
+        self.owners = Owners(self.root)
 
     def _clear_stale(self) -> None:
         """Temporary files a killed process left (a write's, an upload body's): an hour old,
@@ -127,22 +129,35 @@ class AssetStore:
         return self.root / f"{hexpart}.npz"
 
     def put(self, kind: str, arrays: dict[str, np.ndarray], meta: dict[str, Any],
-            max_bytes: int | None = None) -> tuple[str, bool]:
-        """Store; returns (id, created).  Storing existing content again changes nothing.
-        ``max_bytes``: a file that would be larger is not kept (413: the upload's
-        amplification bound, docs/uploads.md)."""
+            max_bytes: int | None = None, owner: str | None = None, shared: bool = False) -> tuple[str, bool]:
+        """Store; returns (id, created).  Storing existing content again changes nothing but
+        its owners.  ``max_bytes``: a file that would be larger is not kept (413: the upload's
+        amplification bound, docs/uploads.md).  ``owner`` (with ``shared``) owns it once
+        it is stored (server/assets/owners.py)."""
         for name, a in arrays.items():  # ingest's checks make this unreachable from input
             if a.dtype.kind == "f" and not np.isfinite(a).all():
                 raise ValueError(f"refusing to store non-finite values in {kind} array {name}")
         asset_id = content_id(kind, arrays)  # of the arrays themselves: ids never depend on the file format
         path = self._path(asset_id)
-        if path.exists():
-            return asset_id, False
         meta = dict(meta, id=asset_id, kind=kind)
+        created = not path.exists()
+        if created:
+            self._write(path, arrays, meta, max_bytes)
+        if owner is not None:
+            self.owners.add(asset_id, owner, shared)
+            # A last owner's delete in another process may have removed the file before
+            # this owner was recorded (never after: it would have seen this owner).
+            if not path.exists():
+                self._write(path, arrays, meta, max_bytes)
+                created = True
+        return asset_id, created
+
+    @staticmethod
+    def _write(path: Path, arrays: dict[str, np.ndarray], meta: dict[str, Any], max_bytes: int | None) -> None:
         payload = {(name + DIFFERENCED if _pixels(a) else name): (difference(a) if _pixels(a) else a)
                    for name, a in arrays.items()}
         payload["_meta"] = np.frombuffer(json.dumps(meta, allow_nan=False).encode(), dtype=np.uint8)
-        fd, tmp = tempfile.mkstemp(prefix=".upload-", suffix=".tmp", dir=self.root)
+        fd, tmp = tempfile.mkstemp(prefix=".upload-", suffix=".tmp", dir=path.parent)
         try:
             with os.fdopen(fd, "wb") as f:
                 np.savez_compressed(f, **payload)  # deflated; np.load reads it exactly
@@ -155,7 +170,6 @@ class AssetStore:
         except BaseException:  # ENOSPC included: the temporary file goes, nothing half-written stays
             Path(tmp).unlink(missing_ok=True)
             raise
-        return asset_id, True
 
     def exists(self, asset_id: str) -> bool:
         try:
@@ -205,3 +219,10 @@ class AssetStore:
 
     def ids(self) -> list[str]:
         return sorted(PREFIX + p.stem for p in self.root.glob("*.npz"))
+
+    def remove(self, asset_id: str) -> None:
+        """The asset's file goes (the owners table decides when: :meth:`Owners.release`);
+        this process's caches forget it."""
+        self._path(asset_id).unlink(missing_ok=True)
+        self._cache.pop(asset_id)
+        self._meta.pop(asset_id)

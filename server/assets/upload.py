@@ -99,27 +99,46 @@ def spool(root: str, body: bytes) -> str:
     return path
 
 
-def ingest_upload(path: str, content_type: str, limits: dict, root: str) -> tuple[bool, dict]:
+def shared_field(items: list[tuple[str, object]], may_share: bool) -> bool:
+    """The form's ``shared`` field ("true" or "false", default false); 403 for a caller
+    whose role may not share (a student)."""
+    values = [v for k, v in items if k == "shared"]
+    if not values:
+        return False
+    if len(values) > 1 or not isinstance(values[0], str) or values[0].strip().lower() not in ("true", "false"):
+        raise invalid(["shared"], "true or false")
+    shared = values[0].strip().lower() == "true"
+    if shared and not may_share:
+        from server.auth.http import forbidden
+
+        raise forbidden("shared: only an instructor or an admin shares an asset with everyone")
+    return shared
+
+
+def ingest_upload(path: str, content_type: str, limits: dict, root: str, owner: str | None = None,
+                  may_share: bool = False) -> tuple[bool, dict]:
     """A multipart body (in the file at ``path``) -> (created, the answer: the stored asset's
-    metadata and this file's repairs).  ``limits``: max_upload_bytes, max_texture_side, max_mesh_faces."""
+    metadata and this file's repairs), stored as ``owner``'s (shared if the form asks and
+    ``may_share``).  ``limits``: max_upload_bytes, max_texture_side, max_mesh_faces."""
     with open(path, "rb") as f:
         body = f.read()
     items = _parse_form(body, content_type, limits["max_upload_bytes"])
     uploaded = len(body)
     del body  # the parts hold what is needed
+    shared = shared_field(items, may_share)  # refused before anything is decoded or stored
     kind, arrays, meta = decode(items, limits)
     del items
     store = AssetStore(root)
-    asset_id, created = store.put(kind, arrays, meta, max_bytes=stored_limit(uploaded))
+    asset_id, created = store.put(kind, arrays, meta, max_bytes=stored_limit(uploaded), owner=owner, shared=shared)
     # Stored content keeps its first upload's report; the answer reports this file's repairs.
     return created, dict(store.meta(asset_id), **meta)
 
 
-def store_image(root: str, pixels, as_png: bool) -> tuple[str, bool, dict, bytes | None]:
-    """A map made by the service (a bake) stored as an upload of it would be:
+def store_image(root: str, pixels, as_png: bool, owner: str | None = None) -> tuple[str, bool, dict, bytes | None]:
+    """A map made by the service (a bake) stored as an upload of it would be, ``owner``'s:
     (id, created, its metadata, its PNG when asked for)."""
     store = AssetStore(root)
-    asset_id, created = store.put("image", *image_asset(pixels))
+    asset_id, created = store.put("image", *image_asset(pixels), owner=owner)
     png = None
     if as_png:
         from server.encode import encode_png

@@ -66,12 +66,12 @@ def handles(kind: type[J]) -> Callable[[Callable[[J], Any]], Callable[[J], Any]]
 
 @handles(IngestUpload)
 def _ingest(job: IngestUpload) -> tuple[bool, dict]:
-    return ingest_upload(job.path, job.content_type, job.limits, job.root)
+    return ingest_upload(job.path, job.content_type, job.limits, job.root, job.owner, job.may_share)
 
 
 @handles(StoreImage)
 def _store_image(job: StoreImage) -> tuple[str, bool, dict, bytes | None]:
-    return store_image(job.root, job.pixels, job.as_png)
+    return store_image(job.root, job.pixels, job.as_png, job.owner)
 
 
 def _pid() -> int:

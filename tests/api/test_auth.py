@@ -22,6 +22,8 @@ from server.config import Settings
 ROOT = Path(__file__).resolve().parents[2]
 OPEN_V1 = {("GET", "/v1/schema"), ("GET", "/v1/materials")}
 ADMIN_ONLY = {("GET", "/healthz"), ("GET", "/metrics")}
+# Routes whose role or ownership check answers 403 (a student's shared=true; deleting a shared asset).
+OWNER_CHECKED = {("POST", "/v1/assets"), ("DELETE", "/v1/assets/{asset_id}")}
 CHALLENGE = 'Bearer realm="shadeplay"'
 INVALID = CHALLENGE + ', error="invalid_token"'
 
@@ -185,7 +187,7 @@ def test_the_document_declares_the_bearer_scheme_on_protected_operations(require
             protected = path.startswith("/v1/") and key not in OPEN_V1 or key in ADMIN_ONLY
             assert (op.get("security") == [{"bearer": []}]) == protected, key
             assert ("401" in op["responses"]) == protected, key
-            assert ("403" in op["responses"]) == (key in ADMIN_ONLY), key
+            assert ("403" in op["responses"]) == (key in ADMIN_ONLY | OWNER_CHECKED), key
             if protected:
                 assert op["responses"]["401"]["content"]["application/json"]["schema"]["$ref"].endswith("/Error")
                 assert "WWW-Authenticate" in op["responses"]["401"]["headers"]
