@@ -52,6 +52,9 @@ class Settings(BaseSettings):
     asset_dir: str = "./data/assets"
     # Grading jobs (POST /v1/grade with "async": true) persist here...
     jobs_db: str = "./data/jobs.sqlite3"
+    # Seconds a job (its request with the student's sources, its result and heatmaps) is
+    # kept after it ends (done or failed), in SQLite and in Redis alike; then it is deleted.
+    job_ttl_s: int = Field(7 * 24 * 3600, ge=60)
     # ...unless a Redis URL is set: then async grades and batch renders go through an RQ
     # queue that `python -m server worker` processes on any number of machines.  Give the
     # ACL user in the URL (redis://shadeplay@redis:6379/0; rediss:// for TLS across hosts)

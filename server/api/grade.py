@@ -1,19 +1,20 @@
-"""POST /v1/grade (sync or async), GET /v1/jobs/{id}, POST /v1/compare."""
+"""POST /v1/grade (sync or async), GET and DELETE /v1/jobs/{id}, POST /v1/compare."""
 
 from __future__ import annotations
 
 import json
 
 from fastapi import APIRouter, Request
-from fastapi.responses import JSONResponse
+from fastapi.responses import JSONResponse, Response
 
 from server.admission import SAFETY, admit_grade, pair_cost, refuse, speed_of
 from server.api.body import read_json
-from server.api.deps import AssetsDep, JobsDep, RenderDep, SettingsDep
+from server.api.deps import AssetsDep, IdentityDep, JobsDep, RenderDep, SettingsDep
 from server.api.models import Comparison, GradeResult, Job, JobQueued
 from server.api.openapi import BODY, RENDERS, errors, json_body
 from server.api.requests import CompareRequest, GradeRequest, parse
 from server.errors import ShadeplayError
+from server.jobs import visible
 from server.quality.grading import grade
 
 router = APIRouter(tags=["grading"])
@@ -47,14 +48,15 @@ def crash_hook(request: Request, settings) -> dict | None:
     },
 )
 async def grade_route(request: Request, service: RenderDep, settings: SettingsDep, assets: AssetsDep,
-                      jobs: JobsDep) -> JSONResponse:
+                      jobs: JobsDep, identity: IdentityDep) -> JSONResponse:
     req = parse(GradeRequest, await read_json(request, settings.max_body_bytes), settings).request()
     admit_grade(req, settings, speed_of(request), assets)  # admission by cost, before anything is queued
     debug = crash_hook(request, settings)
     if debug:
         req["debug"] = debug
     if req["async"]:
-        job_id = await jobs.create("grade", req, len(req["scenes"]))
+        assets.require_named(req)  # run later on every asset: checked against the caller's now
+        job_id = await jobs.create("grade", req, len(req["scenes"]), identity.name)
         return JSONResponse({"job": job_id, "status": "queued", "url": f"/v1/jobs/{job_id}"}, status_code=202)
     # Pairs graded on the render processes.
     return JSONResponse(await grade(req, service, settings, assets, concurrency=service.processes))
@@ -73,12 +75,30 @@ def _json_safe(job: dict) -> dict:
                                               "non-finite threshold, refused since): send the grade again"})
 
 
-@router.get("/v1/jobs/{job_id}", operation_id="getJob", response_model=Job, responses=errors(404))
-async def job(job_id: str, jobs: JobsDep) -> JSONResponse:
+async def _own_job(job_id: str, jobs, identity) -> dict:
+    """The job, if ``identity`` may see it; another's is the same 404 as an unknown id."""
     found = await jobs.get(job_id)
-    if found is None:
+    if found is None or not visible(found, identity):
         raise ShadeplayError("unknown_job", f"no job {job_id!r}", status=404)
+    return found
+
+
+@router.get("/v1/jobs/{job_id}", operation_id="getJob", response_model=Job, responses=errors(404))
+async def job(job_id: str, jobs: JobsDep, identity: IdentityDep) -> JSONResponse:
+    found = await _own_job(job_id, jobs, identity)
+    found.pop("identity", None)  # whose it is: the caller, or an admin is asking
     return JSONResponse(_json_safe(found))
+
+
+@router.delete("/v1/jobs/{job_id}", operation_id="deleteJob", status_code=204, response_class=Response,
+               responses=errors(404))
+async def delete_job(job_id: str, jobs: JobsDep, identity: IdentityDep) -> Response:
+    """The job's request, result and heatmaps deleted now: queued, it never runs; running,
+    its result is discarded.  Its creator's or an admin's."""
+    await _own_job(job_id, jobs, identity)
+    if not await jobs.delete(job_id):  # gone meanwhile (its TTL, or another DELETE)
+        raise ShadeplayError("unknown_job", f"no job {job_id!r}", status=404)
+    return Response(status_code=204)
 
 
 @router.post("/v1/compare", operation_id="compare", openapi_extra=json_body(CompareRequest), response_model=Comparison,

@@ -12,6 +12,12 @@ routes as a dependency (``server/api/deps.py``: ``JobsDep``), so no route asks:
   (RQ, JSON only: no pickles), run by ``python -m server worker`` processes on any number of
   machines (their side: ``server/render/queue_worker.py``).  Every Redis call runs on the backend's
   own threads, never on the event loop.
+
+A job belongs to the identity that created it (its name is stored with it): only that
+identity, or an admin, reads or deletes it (:func:`visible`); to anyone else it is an
+unknown id.  A job is kept SHADEPLAY_JOB_TTL_S after it ends (done or failed), then deleted
+by the backend: SQLite's runner purges it, Redis expires its keys.  A job still queued or
+running is not deleted by age; its retention starts when it ends.
 """
 
 from __future__ import annotations
@@ -21,11 +27,12 @@ from typing import TYPE_CHECKING, Protocol
 from server.jobs.sqlite import JobStore, SqliteJobs
 
 if TYPE_CHECKING:
+    from server.auth.identity import Identity
     from server.config import Settings
     from server.render_service import RenderService
     from server.scene.schema import Scene
 
-__all__ = ["Jobs", "JobStore", "SqliteJobs", "make_jobs", "JOB_ID"]
+__all__ = ["Jobs", "JobStore", "SqliteJobs", "make_jobs", "visible", "JOB_ID"]
 
 # Both backends make job ids of 32 hex digits (uuid4); anything else is not a job.
 JOB_ID = r"^[0-9a-f]{32}$"
@@ -39,11 +46,20 @@ class Jobs(Protocol):
     async def start(self, service: RenderService) -> None:
         """At startup: connect and check (a Redis that refuses us stops the start, saying why)."""
 
-    async def create(self, kind: str, request: dict, total: int) -> str:
-        """Queue a job (kind "grade"): its id."""
+    async def create(self, kind: str, request: dict, total: int, identity: str | None = None) -> str:
+        """Queue a job (kind "grade") belonging to the identity named ``identity``: its id."""
 
     async def get(self, job_id: str) -> dict | None:
-        """{"id", "kind", "status": queued|running|done|failed, "done", "total", "result"?, "error"?}."""
+        """{"id", "kind", "status": queued|running|done|failed, "done", "total", "result"?, "error"?,
+        "identity": whose it is (None: a job from before identities)}."""
+
+    async def delete(self, job_id: str) -> bool:
+        """The job gone, whether there was one.  Queued, it never runs; running, it is stopped
+        where the backend can reach it and its outcome discarded (no record is written again)."""
+
+    async def asset_in_use(self, asset_id: str) -> bool:
+        """Whether a stored job's request names the asset ``asset_id`` (a content hash: a
+        substring of the stored request is exact)."""
 
     runner_stopped: bool  # run() ended: /readyz answers 503 jobs_runner_stopped
 
@@ -56,6 +72,11 @@ class Jobs(Protocol):
 
     async def close(self) -> None:
         """At shutdown."""
+
+
+def visible(job: dict, identity: Identity) -> bool:
+    """Whether ``identity`` may read or delete ``job``: its creator, or an admin."""
+    return identity.role == "admin" or (job.get("identity") is not None and job["identity"] == identity.name)
 
 
 def make_jobs(settings: Settings, assets) -> Jobs:

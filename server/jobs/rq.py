@@ -14,17 +14,27 @@ to Redis run code in every worker.  A worker also runs only the two task functio
 
 This module is the web process's side (and the classes both sides share); it never imports
 the GL stack.  Every Redis call runs on the backend's own threads, never on the event loop.
+
+Retention: a grade's keys (its hash with the request, its results stream) carry RQ's
+``result_ttl``/``failure_ttl`` of SHADEPLAY_JOB_TTL_S, which RQ sets as an EXPIRE when the
+job ends, so Redis drops them itself; queued or running, a job has no expiry (RQ persists
+its hash while it runs).  Whose a job is travels in its meta (a field of its hash).
+Deleting a job leaves a tombstone (:func:`deleted`) for as long as it could still be
+running: a worker neither starts it, nor writes its progress, and deletes whatever its end
+wrote again.
 """
 
 from __future__ import annotations
 
 import asyncio
 import base64
+import contextlib
 import logging
 import re
 import threading
 import time
 import uuid
+import zlib
 from concurrent.futures import ThreadPoolExecutor
 from functools import partial
 from pathlib import Path
@@ -50,8 +60,9 @@ RENDER_QUEUE = "shadeplay-render"
 GRADE_TASK = "server.render.queue_worker.grade"
 RENDER_TASK = "server.render.queue_worker.render_png"
 TASKS = frozenset({GRADE_TASK, RENDER_TASK})
-RESULT_TTL_S = 7 * 24 * 3600
 GRADE_TIMEOUT_S = 3600
+# A batch's render jobs: read once by the web process that waits for them.
+RENDER_RESULT_TTL_S = 600
 # A running job's worker renews its claim every HEARTBEAT_S; a claim not renewed for
 # CLAIM_TTL_S (the worker died) is handed back to the queue by whoever looks next: the
 # web processes every REAP_S, the workers between jobs.  Each job is retried up to RETRIES
@@ -60,6 +71,10 @@ HEARTBEAT_S = 2
 CLAIM_TTL_S = 10
 REAP_S = 2.0
 RETRIES = 2
+# "This job was deleted", for as long as a worker may still be running it (then nothing is left to guard).
+# Under rq: (the ACL user's keys, docker/redis-start.sh).
+TOMBSTONE = "rq:shadeplay-deleted:{}"
+TOMBSTONE_TTL_S = GRADE_TIMEOUT_S + 2 * CLAIM_TTL_S
 
 
 class ConfigurationError(RuntimeError):
@@ -113,6 +128,15 @@ class RefusedJob(DeserializationError):
     other exception there would stop the worker.)"""
 
 
+class DeletedJob(RefusedJob):
+    """A job deleted (DELETE /v1/jobs/{id}) before or while a worker ran it."""
+
+
+def deleted(conn: Redis, job_id: str) -> bool:
+    """Whether the job was deleted and may still be in a worker's hands."""
+    return bool(conn.exists(TOMBSTONE.format(job_id)))
+
+
 class ShadeplayJob(Job):
     """A job that runs only as one of TASKS on one JSON object; anything else fails at once,
     without retries and without running."""
@@ -134,7 +158,18 @@ class ShadeplayJob(Job):
         if len(args) != 1 or not isinstance(args[0], dict) or kwargs:
             self.retries_left = 0
             raise RefusedJob(f"refused job {self.id}: a task takes one JSON object")
+        if deleted(self.connection, self.id):
+            self.retries_left = 0
+            raise DeletedJob(f"job {self.id} was deleted: not run")
         return super().func
+
+    def save_meta(self):
+        """The task's progress, unless the job was deleted: then the grade stops here, and its
+        hash is not written again."""
+        if deleted(self.connection, self.id):
+            self.retries_left = 0
+            raise DeletedJob(f"job {self.id} was deleted while it ran: stopped")
+        super().save_meta()
 
 
 class ShadeplayWorker(SimpleWorker):
@@ -164,6 +199,8 @@ class ShadeplayWorker(SimpleWorker):
         finally:
             done.set()
             beat.join()
+        if deleted(self.connection, job.id):
+            job.delete()  # what its end wrote (status, result, a retry's requeue) goes too
         self.set_state(WorkerStatus.IDLE)
 
 
@@ -207,25 +244,33 @@ class RqJobs:
     async def start(self, service) -> None:
         await self._io(check, self.conn, self.settings)
 
-    async def create(self, kind: str, request: dict, total: int) -> str:
+    async def create(self, kind: str, request: dict, total: int, identity: str | None = None) -> str:
+        ttl = self.settings.job_ttl_s
+
         def enqueue() -> str:
             job = self.grade_q.enqueue_call(
-                GRADE_TASK, args=(request,), job_id=uuid.uuid4().hex, result_ttl=RESULT_TTL_S, failure_ttl=RESULT_TTL_S,
-                timeout=GRADE_TIMEOUT_S, meta={"done": 0, "total": total}, retry=Retry(max=RETRIES))
+                GRADE_TASK, args=(request,), job_id=uuid.uuid4().hex, result_ttl=ttl, failure_ttl=ttl,
+                timeout=GRADE_TIMEOUT_S, meta={"done": 0, "total": total, "identity": identity}, retry=Retry(max=RETRIES))
             return job.id
 
         return await self._io(enqueue)
 
-    def _status(self, job_id: str) -> dict | None:
-        if not re.match(JOB_ID, job_id):
+    def _fetch(self, job_id: str) -> ShadeplayJob | None:
+        if not re.match(JOB_ID, job_id) or deleted(self.conn, job_id):
             return None
         try:
-            job = ShadeplayJob.fetch(job_id, connection=self.conn, serializer=JSONSerializer)
+            return ShadeplayJob.fetch(job_id, connection=self.conn, serializer=JSONSerializer)
         except NoSuchJobError:
+            return None
+
+    def _status(self, job_id: str) -> dict | None:
+        job = self._fetch(job_id)
+        if job is None:
             return None
         status = STATUS.get(str(job.get_status(refresh=True).value), "queued")
         meta = job.meta if isinstance(job.meta, dict) else {}
         out = {"id": job.id, "kind": "grade", "status": status, "done": meta.get("done", 0), "total": meta.get("total"),
+               "identity": meta.get("identity"),
                "attempts": 1 + RETRIES - (job.retries_left if job.retries_left is not None else RETRIES)}
         if status == "done":
             out["result"] = job.return_value()
@@ -236,6 +281,35 @@ class RqJobs:
 
     async def get(self, job_id: str) -> dict | None:
         return await self._io(self._status, job_id)
+
+    def _delete(self, job_id: str) -> bool:
+        job = self._fetch(job_id)
+        if job is None:
+            return False
+        # The tombstone first: a worker that takes the job meanwhile sees it.
+        self.conn.set(TOMBSTONE.format(job_id), 1, ex=TOMBSTONE_TTL_S)
+        job.delete()  # its hash, results, executions, and its place in the queue and registries
+        return True
+
+    async def delete(self, job_id: str) -> bool:
+        return await self._io(self._delete, job_id)
+
+    def _asset_in_use(self, asset_id: str) -> bool:
+        needle = asset_id.encode()
+        for key in self.conn.scan_iter("rq:job:*", count=500):
+            if not re.fullmatch(rb"rq:job:[0-9a-f]{32}", key):
+                continue  # RQ's own keys beside the jobs' (dependents, ...)
+            data = self.conn.hget(key, "data")
+            # RQ keeps a job's call (its request) zlib-compressed JSON.
+            with contextlib.suppress(zlib.error, TypeError):
+                if needle in zlib.decompress(data):
+                    return True
+        return False
+
+    async def asset_in_use(self, asset_id: str) -> bool:
+        """A scan of the jobs' requests (batch render jobs' scenes among them): stored jobs
+        are bounded by SHADEPLAY_JOB_TTL_S, and an asset's deletion is rare."""
+        return await self._io(self._asset_in_use, asset_id)
 
     runner_stopped = False  # /readyz: the task below ended (it never should while the app runs)
 
@@ -253,8 +327,9 @@ class RqJobs:
 
     def _render_all(self, scenes: list[dict], deadline: float) -> list:
         timeout = int(self.settings.render_timeout_s) + 1
-        jobs = [self.render_q.enqueue_call(RENDER_TASK, args=(s,), job_id=uuid.uuid4().hex, result_ttl=600, failure_ttl=600, timeout=timeout,
-                                           retry=Retry(max=RETRIES)) for s in scenes]
+        ttl = min(RENDER_RESULT_TTL_S, self.settings.job_ttl_s)
+        jobs = [self.render_q.enqueue_call(RENDER_TASK, args=(s,), job_id=uuid.uuid4().hex, result_ttl=ttl, failure_ttl=ttl,
+                                           timeout=timeout, retry=Retry(max=RETRIES)) for s in scenes]
         results: list = [None] * len(jobs)
         while True:
             pending = [i for i, r in enumerate(results) if r is None]

@@ -13,6 +13,13 @@ Several replicas on one host may share the file:
   ``ADOPT_S`` while running, and is graded again from the start, which gives the same result
   (grading is deterministic).  So no job is lost with its replica.
 
+Retention: a job that ended (done or failed) is deleted SHADEPLAY_JOB_TTL_S after it
+ended, by a purge at start and every ``PURGE_S`` on the runner's loop; the file is in
+incremental auto-vacuum mode so that a purge gives its pages back (JobStore.reclaim).
+Deleting a job deletes its row: a queued job is never claimed, and a running one's later
+writes update no row (the process grading it also stops the grade).  ``clock`` is injected
+(tests move it; nothing sleeps).
+
 Across hosts, use Redis (server/jobs/rq.py): SQLite's locking and flock are not to be
 trusted on network file systems.
 
@@ -57,24 +64,41 @@ CREATE TABLE IF NOT EXISTS jobs (
     error TEXT,
     created REAL NOT NULL,
     attempts INTEGER NOT NULL DEFAULT 0,
-    owner TEXT                   -- the store that runs it (status running)
+    owner TEXT,                  -- the store that runs it (status running)
+    identity TEXT,               -- whose job: the name of the identity that created it
+    finished REAL                -- when it ended (done or failed): retention counts from here
 )
 """
+# Columns a file from an older service lacks, added when it is opened.  A job from before
+# identities has none: only an admin reads it.
+MIGRATIONS = {"owner": "owner TEXT", "identity": "identity TEXT", "finished": "finished REAL"}
 # How often a running service looks for jobs whose owner died.
 ADOPT_S = 2.0
 # After a failure of the runner's own (the store's writes), it tries again this much later.
 RETRY_S = 1.0
+# How often the runner deletes the jobs past SHADEPLAY_JOB_TTL_S (and once at start).
+PURGE_S = 60.0
+INCREMENTAL = 2  # PRAGMA auto_vacuum's value for incremental
 
 
 class JobStore:
-    def __init__(self, path: str | Path) -> None:
+    """The jobs table of one SQLite file.  ``clock`` (seconds since the epoch) stamps when a
+    job ends and decides which have outlived their retention (tests pass their own)."""
+
+    def __init__(self, path: str | Path, clock=time.time) -> None:
         path = Path(path)
         path.parent.mkdir(parents=True, exist_ok=True)
+        self.clock = clock
         self._db = sqlite3.connect(str(path), check_same_thread=False, isolation_level=None, timeout=30)
+        # A new file is made with incremental auto-vacuum (it takes effect only before the first
+        # table): purged jobs' pages can then go back to the file system (reclaim()).
+        self._db.execute("PRAGMA auto_vacuum = INCREMENTAL")
         self._db.execute("PRAGMA journal_mode=WAL")
         self._db.execute(SCHEMA)
-        if "owner" not in {row[1] for row in self._db.execute("PRAGMA table_info(jobs)")}:
-            self._db.execute("ALTER TABLE jobs ADD COLUMN owner TEXT")  # a file from before owners
+        columns = {row[1] for row in self._db.execute("PRAGMA table_info(jobs)")}
+        for name, decl in MIGRATIONS.items():
+            if name not in columns:
+                self._db.execute(f"ALTER TABLE jobs ADD COLUMN {decl}")
         self._lock = threading.Lock()
         # This store's owner token, and the lock that says it is alive.
         self._owners = path.with_name(path.name + ".owners")
@@ -87,20 +111,23 @@ class JobStore:
         with self._lock:
             return self._db.execute(sql, args).fetchall()
 
-    def create(self, kind: str, request: dict, total: int) -> str:
+    def create(self, kind: str, request: dict, total: int, identity: str | None = None) -> str:
         job_id = uuid.uuid4().hex
         self._exec(
-            "INSERT INTO jobs (id, kind, status, total, request, created) VALUES (?, ?, 'queued', ?, ?, ?)",
-            (job_id, kind, total, json.dumps(request, sort_keys=True), time.time()),
+            "INSERT INTO jobs (id, kind, status, total, request, created, identity) VALUES (?, ?, 'queued', ?, ?, ?, ?)",
+            (job_id, kind, total, json.dumps(request, sort_keys=True), self.clock(), identity),
         )
         return job_id
 
     def get(self, job_id: str) -> dict | None:
-        rows = self._exec("SELECT id, kind, status, done, total, result, error, attempts FROM jobs WHERE id = ?", (job_id,))
+        """The job as the API shows it, and whose it is ("identity": None for a job from before identities)."""
+        rows = self._exec("SELECT id, kind, status, done, total, result, error, attempts, identity FROM jobs WHERE id = ?",
+                          (job_id,))
         if not rows:
             return None
-        jid, kind, status, done, total, result, error, attempts = rows[0]
-        out = {"id": jid, "kind": kind, "status": status, "done": done, "total": total, "attempts": attempts}
+        jid, kind, status, done, total, result, error, attempts, identity = rows[0]
+        out = {"id": jid, "kind": kind, "status": status, "done": done, "total": total, "attempts": attempts,
+               "identity": identity}
         if result is not None:
             out["result"] = json.loads(result)
         if error is not None:
@@ -125,12 +152,52 @@ class JobStore:
     def finish(self, job_id: str, result: dict) -> None:
         # allow_nan=False: a result JSON cannot carry is refused here (ValueError), not stored
         # to make every GET of the job a 500.
-        self._exec("UPDATE jobs SET status = 'done', result = ?, done = total WHERE id = ? AND owner = ?",
-                   (json.dumps(result, allow_nan=False), job_id, self.owner))
+        # A job deleted meanwhile has no row: nothing is written, nothing recreated.
+        self._exec("UPDATE jobs SET status = 'done', result = ?, done = total, finished = ? WHERE id = ? AND owner = ?",
+                   (json.dumps(result, allow_nan=False), self.clock(), job_id, self.owner))
 
     def fail(self, job_id: str, error: dict) -> None:
-        self._exec("UPDATE jobs SET status = 'failed', error = ? WHERE id = ? AND owner = ?",
-                   (json.dumps(error), job_id, self.owner))
+        self._exec("UPDATE jobs SET status = 'failed', error = ?, finished = ? WHERE id = ? AND owner = ?",
+                   (json.dumps(error), self.clock(), job_id, self.owner))
+
+    def delete(self, job_id: str) -> bool:
+        """The job's row gone, whatever its state: a queued job is never claimed, and a running
+        one's progress and outcome then update no row.  Whether there was one."""
+        with self._lock:
+            return self._db.execute("DELETE FROM jobs WHERE id = ?", (job_id,)).rowcount > 0
+
+    def purge(self, ttl_s: float) -> int:
+        """Jobs that ended (done or failed) ``ttl_s`` or more ago deleted, request, result and
+        heatmaps together, and their space given back to the file system: how many.  A job
+        queued or running is never purged (its retention starts when it ends).  A job from
+        before the "finished" column counts from its creation."""
+        with self._lock:
+            purged = self._db.execute(
+                "DELETE FROM jobs WHERE status IN ('done', 'failed') AND COALESCE(finished, created) <= ?",
+                (self.clock() - ttl_s,)).rowcount
+        if purged:
+            self.reclaim()
+        return purged
+
+    def reclaim(self) -> None:
+        """Free pages handed back to the file system.  A file made without incremental
+        auto-vacuum (an older service's, or one the token store made first) is converted once,
+        by a VACUUM that rewrites only its live pages; after that each purge frees its pages
+        incrementally.  The WAL is truncated too, where no reader holds it."""
+        with self._lock:
+            if self._db.execute("PRAGMA auto_vacuum").fetchone()[0] != INCREMENTAL:
+                self._db.execute("PRAGMA auto_vacuum = INCREMENTAL")
+                self._db.execute("VACUUM")
+            else:
+                # executescript steps it to the end (execute() frees one page per step taken).
+                self._db.executescript("PRAGMA incremental_vacuum;")
+            self._db.execute("PRAGMA wal_checkpoint(TRUNCATE)").fetchall()
+
+    def asset_in_use(self, asset_id: str) -> bool:
+        """Whether a stored job's request names ``asset_id``.  Ids are content hashes
+        ("sha256:<64 hex>") that JSON writes unescaped, so a substring of the stored request
+        is exact: no other text is that id."""
+        return bool(self._exec("SELECT 1 FROM jobs WHERE instr(request, ?) > 0 LIMIT 1", (asset_id,)))
 
     def _owner_alive(self, owner: str | None) -> bool:
         if owner is None:
@@ -179,9 +246,14 @@ class SqliteJobs:
 
     name = "sqlite"
 
-    def __init__(self, settings, assets) -> None:
+    def __init__(self, settings, assets, clock=time.time) -> None:
         self.settings, self.assets = settings, assets
+        # Seconds since the epoch: when jobs are created and end, and which have outlived
+        # SHADEPLAY_JOB_TTL_S.  An attribute, read at each call, so a test may set its own.
+        self.clock = clock
         self.store: JobStore | None = None
+        self._running: tuple[str, asyncio.Task] | None = None  # the job this process grades now
+        self._purged_at: float | None = None
         self.service = None
         self._wakeup = asyncio.Event()
         self._unwritten: dict[str, tuple] = {}  # job id -> (store method's name, payload) not yet written
@@ -196,21 +268,40 @@ class SqliteJobs:
 
     async def start(self, service) -> None:
         self.service = service
-        self.store = await self._io(JobStore, self.settings.jobs_db)
+        self.store = await self._io(JobStore, self.settings.jobs_db, lambda: self.clock())
         requeued = await self._io(self.store.requeue_interrupted)
         if requeued:
             log.warning("re-queued %d grading jobs a stop interrupted", requeued)
+        await self.purge()
+        await self._io(self.store.reclaim)  # converts an older file to incremental vacuum, once
 
-    async def create(self, kind: str, request: dict, total: int) -> str:
+    async def create(self, kind: str, request: dict, total: int, identity: str | None = None) -> str:
         # Below the free-space floor a job is refused before it is written: its result
         # could not be stored.
         require_free(Path(self.settings.jobs_db).parent, self.settings.min_free_mb, "a new job")
-        job_id = await self._io(self.store.create, kind, request, total)
+        job_id = await self._io(self.store.create, kind, request, total, identity)
         self._wakeup.set()
         return job_id
 
     async def get(self, job_id: str) -> dict | None:
         return await self._io(self.store.get, job_id)
+
+    async def delete(self, job_id: str) -> bool:
+        deleted = await self._io(self.store.delete, job_id)
+        if deleted and self._running is not None and self._running[0] == job_id:
+            self._running[1].cancel()  # graded here: stop it; another replica's finds no row to write
+        return deleted
+
+    async def asset_in_use(self, asset_id: str) -> bool:
+        return await self._io(self.store.asset_in_use, asset_id)
+
+    async def purge(self) -> int:
+        """The jobs past SHADEPLAY_JOB_TTL_S deleted (server/jobs/sqlite.py: JobStore.purge)."""
+        self._purged_at = self.clock()
+        purged = await self._io(self.store.purge, self.settings.job_ttl_s)
+        if purged:
+            log.info("deleted %d jobs older than SHADEPLAY_JOB_TTL_S (%d s)", purged, self.settings.job_ttl_s)
+        return purged
 
     @property
     def runner_stopped(self) -> bool:
@@ -226,6 +317,8 @@ class SqliteJobs:
             while True:
                 try:
                     await self._flush()
+                    if self.clock() - self._purged_at >= PURGE_S:
+                        await self.purge()
                     if time.monotonic() - adopted_at > ADOPT_S:
                         adopted_at = time.monotonic()
                         if await self._io(self.store.requeue_interrupted):
@@ -250,6 +343,7 @@ class SqliteJobs:
 
     async def _run_job(self, job_id: str, req: dict) -> None:
         service = self.service
+        task = None
         try:
             # A stored request is parsed again by the route's model: one stored before a check
             # existed (a threshold of 1e400) fails with that check's error instead of a result
@@ -257,9 +351,19 @@ class SqliteJobs:
             debug = req.pop("debug", None)
             req = dict(parse(GradeRequest, req, self.settings).request(), debug=debug)
             # Like a synchronous grade: each pair rendered and compared on a render process.
-            result = await grade(req, service, self.settings, self.assets,
-                                 progress=lambda n: self._progress(job_id, n), concurrency=service.processes)
+            # Its own task, so that deleting the job stops it (delete()).
+            task = asyncio.ensure_future(grade(req, service, self.settings, self.assets,
+                                               progress=lambda n: self._progress(job_id, n),
+                                               concurrency=service.processes))
+            self._running = (job_id, task)
+            try:
+                result = await task
+            finally:
+                self._running = None
         except asyncio.CancelledError:
+            if task is not None and task.cancelled() and not asyncio.current_task().cancelling():
+                log.info("grading job %s was deleted while it ran: its result is discarded", job_id)
+                return
             raise  # shutdown: the job stays "running" and is taken over once this store is closed
         except ShadeplayError as exc:
             await self._write("fail", job_id, exc.to_dict())

@@ -26,7 +26,9 @@ from tests.live import wait_until
 OPERATION_IDS = {
     ("post", "/v1/render"): "render", ("post", "/v1/render/batch"): "renderBatch", ("post", "/v1/shader"): "composeShader",
     ("get", "/v1/assets"): "listAssets", ("post", "/v1/assets"): "uploadAsset", ("get", "/v1/assets/{asset_id}"): "getAsset",
+    ("delete", "/v1/assets/{asset_id}"): "deleteAsset",
     ("post", "/v1/bake"): "bake", ("post", "/v1/grade"): "grade", ("get", "/v1/jobs/{job_id}"): "getJob",
+    ("delete", "/v1/jobs/{job_id}"): "deleteJob",
     ("post", "/v1/compare"): "compare", ("post", "/v1/tradeoff"): "measureTradeoff",
     ("get", "/v1/schema"): "getSceneSchema", ("get", "/v1/materials"): "listMaterials",
     ("get", "/livez"): "getLiveness", ("get", "/healthz"): "getHealth", ("get", "/readyz"): "getReadiness",
@@ -36,6 +38,7 @@ OPERATION_IDS = {
 ERROR_STATUSES = {
     "render": {413, 422, 502, 503, 504}, "renderBatch": {413, 422, 504}, "composeShader": {413, 422, 504},
     "listAssets": {504}, "uploadAsset": {413, 422, 503, 504, 507}, "getAsset": {404, 504},
+    "deleteAsset": {404, 504}, "deleteJob": {404, 504},
     "bake": {413, 422, 502, 503, 504, 507}, "grade": {413, 422, 502, 503, 504, 507}, "getJob": {404, 504},
     "compare": {413, 422, 502, 503, 504}, "measureTradeoff": {413, 422, 502, 503, 504},
     "getSceneSchema": {504}, "listMaterials": {504}, "getLiveness": {504}, "getHealth": {502, 503, 504},
