@@ -34,7 +34,7 @@ from datetime import datetime, timezone
 from pathlib import Path
 from typing import TYPE_CHECKING, Any
 
-from server.auth.identity import RANK, ROLES, Identity
+from server.auth.identity import ANONYMOUS, LOCAL, RANK, ROLES, Identity
 
 if TYPE_CHECKING:
     from server.config import Settings
@@ -80,6 +80,10 @@ def check_name(name: str) -> str:
     name = name.strip()
     if not name or len(name) > MAX_NAME_CHARS or not name.isprintable():
         raise TokenError(f"a token name is 1 to {MAX_NAME_CHARS} printable characters, got {name!r}")
+    # Ownership is by name: a token named like the built-in identities would share their
+    # assets and jobs (the local admin's under auth off, every anonymous caller's).
+    if name in (LOCAL.name, ANONYMOUS.name):
+        raise TokenError(f"{name!r} is the name of a built-in identity; choose another")
     return name
 
 

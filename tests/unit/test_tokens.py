@@ -59,6 +59,10 @@ def test_refusals(where):
     for name in ("", "   ", "a\nb", "x" * 201):
         with pytest.raises(TokenError):
             store.add(name, "student")
+    # Owners are names: a token may not take the built-in identities' (their assets and jobs).
+    for name in ("local", "anonymous", " anonymous "):
+        with pytest.raises(TokenError, match="built-in identity"):
+            store.add(name, "student")
     assert [i.name for i in store.list()] == ["ada"]
 
 
