@@ -107,6 +107,15 @@ def wait_for_workers(redis, count: int, timeout: float = START_S) -> None:
     wait_until(lambda: len(Worker.all(connection=redis)) >= count, timeout, f"{count} queue workers registered", poll=0.1)
 
 
+def add_token(name: str, role: str, env: dict) -> str:
+    """A token made as an operator makes one, ``python -m server token add`` under ``env``'s
+    store (SHADEPLAY_TOKENS_FILE, else SHADEPLAY_JOBS_DB); it prints the token alone."""
+    done = subprocess.run([sys.executable, "-m", "server", "token", "add", name, "--role", role], cwd=ROOT, env=env,
+                          capture_output=True, text=True, timeout=60)
+    assert done.returncode == 0, done.stderr
+    return done.stdout.strip()
+
+
 def web_replica(name: str, log_dir: Path, env: dict, workers: int = 1) -> tuple[Proc, int]:
     port = free_port()
     proc = Proc(name, [sys.executable, "-m", "server", "--port", str(port), "--workers", str(workers)], log_dir, env=env)

@@ -10,6 +10,11 @@ queue worker are killed with SIGKILL.  Measured and asserted:
 * nginx stops sending to the dead replica (at most one try per fail_timeout, each moved
   to the live one without the client seeing it).
 
+The replicas run as compose runs them, with SHADEPLAY_AUTH=required (tokens in a shared
+SHADEPLAY_TOKENS_FILE made with `python -m server token add`): every request of the load
+carries a student's bearer token, and nginx passes the service's 401s and 403s, with their
+WWW-Authenticate challenge, through unchanged.
+
 The figures printed at the end are those of docs/reliability.md.  Every wait is for an
 event, bounded by the configured timeouts.
 """
@@ -30,10 +35,11 @@ from dataclasses import dataclass, field
 import httpx2 as httpx
 import pytest
 
+from server.auth.http import REALM
 from server.config import Settings
 from server.jobs.rq import CLAIM_TTL_S, REAP_S
 from tests.robustness.servers import (
-    START_S, Nginx, Proc, RedisServer, queue_worker, wait_for_workers, wait_ready, wait_until, web_replica)
+    START_S, Nginx, Proc, RedisServer, add_token, queue_worker, wait_for_workers, wait_ready, wait_until, web_replica)
 
 FAIL_TIMEOUT_S = 10  # the server lines' fail_timeout in the templated nginx.conf
 SLOW_S = 1.5         # a slow render's test-hook sleep: keeps requests in flight on both replicas
@@ -61,6 +67,7 @@ class Call:
 @dataclass
 class Load:
     url: str
+    headers: dict[str, str] = field(default_factory=dict)  # sent with every request (the bearer token)
     calls: list[Call] = field(default_factory=list)
     stop: threading.Event = field(default_factory=threading.Event)
     lock: threading.Lock = field(default_factory=threading.Lock)
@@ -69,7 +76,7 @@ class Load:
         call = Call(kind, uuid.uuid4().hex, time.monotonic())
         with self.lock:
             self.calls.append(call)
-        headers = dict(kw.pop("headers", {}), **{"X-Request-Id": call.rid})
+        headers = {**self.headers, **kw.pop("headers", {}), "X-Request-Id": call.rid}
         try:
             r = client.request(method, self.url + path, headers=headers, **kw)
             call.status = r.status_code
@@ -131,9 +138,12 @@ def topology(tmp_path_factory):
     redis = RedisServer(d / "redis")
     base = dict(os.environ, SHADEPLAY_ASSET_DIR=str(d / "assets"), SHADEPLAY_LOG_LEVEL="INFO", **redis.env())
     try:
+        # Queue workers take no HTTP, so no token; the web replicas share one tokens file.
         workers = [queue_worker(f"worker-{i}", d, base) for i in range(2)]
         procs += workers
-        web_env = dict(base, SHADEPLAY_TEST_HOOKS="1", SHADEPLAY_PNG_CACHE_BYTES="0", SHADEPLAY_JOBS_DB=str(d / "j.db"))
+        web_env = dict(base, SHADEPLAY_TEST_HOOKS="1", SHADEPLAY_PNG_CACHE_BYTES="0", SHADEPLAY_JOBS_DB=str(d / "j.db"),
+                       SHADEPLAY_AUTH="required", SHADEPLAY_TOKENS_FILE=str(d / "tokens.json"))
+        tokens = {role: add_token(f"{role}-one", role, web_env) for role in ("student", "admin")}
         replicas = [web_replica(f"web-{i}", d, web_env) for i in range(2)]
         procs += [p for p, _ in replicas]
         for proc, port in replicas:
@@ -142,7 +152,7 @@ def topology(tmp_path_factory):
         nginx = Nginx(d, [port for _, port in replicas])
         procs.append(nginx.proc)
         wait_until(lambda: _answers(nginx.url + "/livez"), 30, "nginx answering")
-        yield {"redis": redis, "workers": workers, "replicas": replicas, "nginx": nginx, "dir": d}
+        yield {"redis": redis, "workers": workers, "replicas": replicas, "nginx": nginx, "dir": d, "tokens": tokens}
     finally:
         for p in procs:
             if p.alive():
@@ -161,6 +171,10 @@ def _answers(url: str) -> bool:
         return False
 
 
+def bearer(token: str) -> dict[str, str]:
+    return {"Authorization": f"Bearer {token}"}
+
+
 def _busy_worker(redis, workers: list[Proc]):
     """A queue worker (of ours) that is running a grade right now, and that job's id."""
     from rq.registry import StartedJobRegistry
@@ -174,11 +188,54 @@ def _busy_worker(redis, workers: list[Proc]):
     return None
 
 
+def test_nginx_passes_the_bearer_token_and_the_services_refusals(topology):
+    """Through nginx to replicas with SHADEPLAY_AUTH=required: /livez is open; no token or an
+    unknown one is the service's JSON 401 with its challenge; a student's token renders but
+    is refused /healthz (403), an admin's is not.  Each case is sent once to every live
+    replica (nginx's round robin), and the access log shows each one answered it."""
+    nginx, tokens = topology["nginx"], topology["tokens"]
+    live = {f"127.0.0.1:{port}" for proc, port in topology["replicas"] if proc.alive()}
+    cases = [
+        ("GET", "/livez", {}, 200, None),
+        ("POST", "/v1/render", {}, 401, REALM),
+        ("GET", "/v1/assets", bearer("spt_" + "A" * 43), 401, REALM + ', error="invalid_token"'),
+        ("POST", "/v1/render", bearer(tokens["student"]), 200, None),
+        ("GET", "/healthz", bearer(tokens["student"]), 403, REALM + ', error="insufficient_scope"'),
+        ("GET", "/healthz", bearer(tokens["admin"]), 200, None),
+    ]
+    sent: dict[str, tuple] = {}
+    with httpx.Client(base_url=nginx.url, timeout=60) as client:
+        for method, path, headers, status, challenge in cases:
+            for _ in live:
+                rid = uuid.uuid4().hex
+                sent[rid] = (method, path, status)
+                r = client.request(method, path, json=SCENE if method == "POST" else None,
+                                   headers={**headers, "X-Request-Id": rid})
+                assert r.status_code == status, (method, path, r.status_code, r.text[:300])
+                assert r.headers.get("www-authenticate") == challenge, (path, r.headers)
+                if status >= 400:
+                    body = r.json()
+                    assert body["type"] == ("unauthorized" if status == 401 else "forbidden"), body
+                    assert body["request_id"] == rid == r.headers["x-request-id"]
+                    if status == 401:
+                        assert body["loc"] == ["header", "Authorization"]
+    answered: dict[tuple, set[str]] = {}
+    for line in nginx.access_log():
+        m = re.search(r"upstream=(.*) upstream_status=(.*) rid=(\w+)", line)
+        if m and m.group(3) in sent:
+            # The last replica tried (a dead one's refused connection comes first) gave the answer.
+            addr, status = (g.split(",")[-1].strip() for g in m.group(1, 2))
+            assert int(status) == sent[m.group(3)][2], line  # the replica's own answer, not nginx's
+            answered.setdefault(sent[m.group(3)], set()).add(addr)
+    assert all(answered.get(key) == live for key in set(sent.values())), (live, answered)
+
+
 def test_topology_survives_a_killed_replica_and_worker(topology):
     nginx, redis_server = topology["nginx"], topology["redis"]
     redis = redis_server.client()
     (victim, victim_port), (_survivor, survivor_port) = topology["replicas"]
-    load = Load(nginx.url)
+    student = bearer(topology["tokens"]["student"])
+    load = Load(nginx.url, headers=student)
     slow = {"headers": {"X-Shadeplay-Test-Sleep-S": str(SLOW_S)}}
     threads = (
         [threading.Thread(target=_loop, args=(load, "render", "POST", "/v1/render", 400), kwargs={"json": SCENE})
@@ -195,11 +252,12 @@ def test_topology_survives_a_killed_replica_and_worker(topology):
         # Kill when the load is under way: renders and batches done, a grade running on a
         # worker, and slow renders in flight (one of them on the replica that dies).
         wait_until(lambda: load.done("render") >= 10 and load.done("batch") >= 2, START_S, "load under way", poll=0.05)
-        worker, worker_job = wait_until(lambda: _busy_worker(redis, topology["workers"]), START_S, "a worker grading")
         # The victim's log names each slow request it has received (the test hook logs it with
-        # its request id): kill while one of them is still in flight, not on a guess.
-        wait_until(lambda: any(c.rid in victim.log() for c in load.in_flight("slow render")), START_S,
-                   "a slow render in flight on the victim", poll=0.05)
+        # its request id): kill while one of them is still in flight, not on a guess; and the
+        # worker's grade is the one it runs at that moment (not one it has finished since).
+        worker, worker_job = wait_until(
+            lambda: any(c.rid in victim.log() for c in load.in_flight("slow render")) and _busy_worker(redis, topology["workers"]),
+            START_S, "a slow render in flight on the victim and a worker grading", poll=0.05)
         killed_at, killed_wall = time.monotonic(), time.time()
         os.kill(victim.pid, signal.SIGKILL)
         os.kill(worker.pid, signal.SIGKILL)
@@ -237,9 +295,12 @@ def test_topology_survives_a_killed_replica_and_worker(topology):
     assert failed == on_victim, [(c.kind, c.status, c.error, upstream.get(c.rid)) for c in failed if c not in on_victim]
     assert on_victim, "no request was in flight on the killed replica: the kill showed nothing"
     for c in on_victim:
-        # A batch's ZIP is streamed as its scenes finish: one whose answer had begun ends cut
-        # short (the client sees the chunked body end early), the rest are nginx's JSON 502.
-        streamed = c.kind == "batch" and c.status is None and "incomplete chunked read" in (c.error or "")
+        # An answer whose head nginx had already sent ends cut short: a batch's ZIP (streamed
+        # as its scenes finish) often, any other answer when the kill lands between its head
+        # and its body (seen once in nine runs, on a job poll).  The client sees the body end
+        # early; every other request in flight there gets nginx's JSON 502.
+        cut_short = re.search(r"incomplete chunked read|received \d+ bytes, expected \d+", c.error or "")
+        streamed = c.status is None and cut_short is not None
         assert streamed or (c.status in (502, 503) and c.json_body and c.body_type in ("bad_gateway", "not_ready")), c
         assert c.t1 - killed_at < 5, f"answered {c.t1 - killed_at:.1f} s after the kill"
     # 2. nginx stopped sending to the dead replica: requests begun after the kill all
@@ -255,7 +316,7 @@ def test_topology_survives_a_killed_replica_and_worker(topology):
     assert worker_job in jobs and len(jobs) >= 3
 
     def finished() -> list[dict] | None:
-        got = [httpx.get(f"{nginx.url}/v1/jobs/{j}", timeout=30).json() for j in jobs]
+        got = [httpx.get(f"{nginx.url}/v1/jobs/{j}", headers=student, timeout=30).json() for j in jobs]
         return got if all(g["status"] in ("done", "failed") for g in got) else None
 
     final = wait_until(finished, RECOVERY_S + 60 * len(jobs) / 2, "every async grade finished", poll=0.5)
