@@ -55,6 +55,10 @@ class Settings(BaseSettings):
     # Seconds a job (its request with the student's sources, its result and heatmaps) is
     # kept after it ends (done or failed), in SQLite and in Redis alike; then it is deleted.
     job_ttl_s: int = Field(7 * 24 * 3600, ge=60)
+    # Async grades one identity may have queued or running at once; one more is answered
+    # 429 rate_limited.  Admins (and so SHADEPLAY_AUTH=off's local admin) are exempt; the
+    # anonymous identity (SHADEPLAY_AUTH=optional) is one identity, all its callers one count.
+    max_jobs_per_identity: int = Field(8, ge=1)
     # ...unless a Redis URL is set: then async grades and batch renders go through an RQ
     # queue that `python -m server worker` processes on any number of machines.  Give the
     # ACL user in the URL (redis://shadeplay@redis:6379/0; rediss:// for TLS across hosts)

@@ -14,7 +14,7 @@ from server.api.models import Comparison, GradeResult, Job, JobQueued
 from server.api.openapi import BODY, RENDERS, errors, json_body
 from server.api.requests import CompareRequest, GradeRequest, parse
 from server.errors import ShadeplayError
-from server.jobs import visible
+from server.jobs import job_limit, visible
 from server.quality.grading import grade
 
 router = APIRouter(tags=["grading"])
@@ -44,7 +44,7 @@ def crash_hook(request: Request, settings) -> dict | None:
                                                    "(a scene that could not be graded carries its error)"},
         202: {"model": JobQueued, "description": 'with "async": true, the job to poll at GET /v1/jobs/{id}',
               "links": {"getJob": {"operationId": "getJob", "parameters": {"job_id": "$response.body#/job"}}}},
-        **errors(*BODY, *RENDERS, 507),  # 502: no scene could be graded; 507: no room for a new job
+        **errors(*BODY, *RENDERS, 429, 507),  # 502: no scene could be graded; 429: too many jobs; 507: no room
     },
 )
 async def grade_route(request: Request, service: RenderDep, settings: SettingsDep, assets: AssetsDep,
@@ -56,7 +56,7 @@ async def grade_route(request: Request, service: RenderDep, settings: SettingsDe
         req["debug"] = debug
     if req["async"]:
         assets.require_named(req)  # run later on every asset: checked against the caller's now
-        job_id = await jobs.create("grade", req, len(req["scenes"]), identity.name)
+        job_id = await jobs.create("grade", req, len(req["scenes"]), identity.name, job_limit(settings, identity))
         return JSONResponse({"job": job_id, "status": "queued", "url": f"/v1/jobs/{job_id}"}, status_code=202)
     # Pairs graded on the render processes.
     return JSONResponse(await grade(req, service, settings, assets, concurrency=service.processes))

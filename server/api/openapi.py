@@ -59,6 +59,8 @@ ERRORS = {
          "revoked or malformed); WWW-Authenticate says which",
     403: "forbidden: the token's role is too low for this route (insufficient_scope)",
     404: "not found: unknown_asset, unknown_job",
+    429: "rate_limited: this identity has SHADEPLAY_MAX_JOBS_PER_IDENTITY async grades queued or running; "
+         "Retry-After says when to try again",
     413: "body_too_large (SHADEPLAY_MAX_BODY_BYTES, SHADEPLAY_MAX_UPLOAD_BYTES) or too_large (an upload's mesh "
          "or image over its limit)",
     422: "the request breaks the contract or a limit: invalid_json, validation_error (with loc and errors), "
@@ -87,7 +89,7 @@ def errors(*statuses: int) -> dict[int, dict]:
     out: dict[int, dict] = {}
     for status in sorted(set(statuses)):
         out[status] = {"model": Error, "description": ERRORS[status]}
-        if status in (503, 507):
+        if status in (429, 503, 507):
             out[status]["headers"] = RETRY_AFTER
         if status in (401, 403):
             out[status]["headers"] = WWW_AUTHENTICATE

@@ -18,12 +18,18 @@ identity, or an admin, reads or deletes it (:func:`visible`); to anyone else it 
 unknown id.  A job is kept SHADEPLAY_JOB_TTL_S after it ends (done or failed), then deleted
 by the backend: SQLite's runner purges it, Redis expires its keys.  A job still queued or
 running is not deleted by age; its retention starts when it ends.
+
+An identity has at most SHADEPLAY_MAX_JOBS_PER_IDENTITY jobs outstanding (queued or
+running); one more is refused (:func:`too_many`, 429) by the backend's ``create``, counted in
+the same atomic step as the creation, so that concurrent requests cannot both pass it.
+Admins are not limited (:func:`job_limit`).
 """
 
 from __future__ import annotations
 
 from typing import TYPE_CHECKING, Protocol
 
+from server.errors import ShadeplayError
 from server.jobs.sqlite import JobStore, SqliteJobs
 
 if TYPE_CHECKING:
@@ -32,10 +38,29 @@ if TYPE_CHECKING:
     from server.render_service import RenderService
     from server.scene.schema import Scene
 
-__all__ = ["Jobs", "JobStore", "SqliteJobs", "make_jobs", "visible", "JOB_ID"]
+__all__ = ["Jobs", "JobStore", "SqliteJobs", "make_jobs", "visible", "job_limit", "too_many", "JOB_ID"]
 
 # Both backends make job ids of 32 hex digits (uuid4); anything else is not a job.
 JOB_ID = r"^[0-9a-f]{32}$"
+
+# Retry-After of a refusal for too many outstanding jobs: a slot frees when the caller's
+# oldest job ends, about one grade away, and a 32-scene grade on llvmpipe takes about 36 s
+# (100 of them were an hour of backlog).  Polling GET /v1/jobs/{id} tells sooner.
+RETRY_AFTER_S = 30
+
+
+def job_limit(settings: Settings, identity: Identity) -> int | None:
+    """How many jobs ``identity`` may have queued or running: None (no limit) for an admin,
+    who runs the service (and is every caller under SHADEPLAY_AUTH=off)."""
+    return None if identity.role == "admin" else settings.max_jobs_per_identity
+
+
+def too_many(limit: int) -> ShadeplayError:
+    """The refusal of one job more than ``limit`` outstanding."""
+    return ShadeplayError(
+        "rate_limited", f"{limit} grading jobs of yours are queued or running, the limit "
+                        "(SHADEPLAY_MAX_JOBS_PER_IDENTITY); wait for one to finish",
+        status=429, headers={"Retry-After": str(RETRY_AFTER_S)})
 
 
 class Jobs(Protocol):
@@ -46,8 +71,11 @@ class Jobs(Protocol):
     async def start(self, service: RenderService) -> None:
         """At startup: connect and check (a Redis that refuses us stops the start, saying why)."""
 
-    async def create(self, kind: str, request: dict, total: int, identity: str | None = None) -> str:
-        """Queue a job (kind "grade") belonging to the identity named ``identity``: its id."""
+    async def create(self, kind: str, request: dict, total: int, identity: str | None = None,
+                     limit: int | None = None) -> str:
+        """Queue a job (kind "grade") belonging to the identity named ``identity``: its id.
+        With ``limit``, :func:`too_many` is raised instead where that identity already has
+        ``limit`` jobs queued or running (checked atomically with the creation)."""
 
     async def get(self, job_id: str) -> dict | None:
         """{"id", "kind", "status": queued|running|done|failed, "done", "total", "result"?, "error"?,

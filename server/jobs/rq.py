@@ -51,7 +51,7 @@ from rq.registry import StartedJobRegistry
 from rq.serializers import JSONSerializer
 
 from server.errors import RenderFailed, public_message
-from server.jobs import JOB_ID
+from server.jobs import JOB_ID, too_many
 
 log = logging.getLogger("shadeplay.jobs")
 
@@ -75,6 +75,35 @@ RETRIES = 2
 # Under rq: (the ACL user's keys, docker/redis-start.sh).
 TOMBSTONE = "rq:shadeplay-deleted:{}"
 TOMBSTONE_TTL_S = GRADE_TIMEOUT_S + 2 * CLAIM_TTL_S
+# Each identity's outstanding grades (SHADEPLAY_MAX_JOBS_PER_IDENTITY): a sorted set of job
+# ids scored by when they were admitted.  It is never decremented by a worker: each check
+# first drops the ids whose job hash says ended (or is gone: deleted, expired, or failed for
+# good after a worker crash), so a job's end, deletion or expiry frees its place however it
+# came, and a crashed worker's job counts exactly as long as RQ still holds it queued or
+# running.  An id admitted but not yet enqueued (no hash yet) counts for ADMIT_GRACE_S: a
+# web process that died between the two leaks its place for that long only.
+OUTSTANDING = "rq:shadeplay-outstanding:{}"
+ADMIT_GRACE_S = 30
+# KEYS[1]: the identity's set; ARGV: limit, the new id, grace.  1: admitted, 0: refused.
+# One script, so that the count and the admission are one step for every web process.  It
+# reads the jobs' hashes by name (one Redis, not a cluster; all under rq:, as the ACL allows).
+# RQ's statuses of a job not ended: queued, started, deferred, scheduled (a retry's wait).
+ADMIT = """
+local now = tonumber(redis.call('TIME')[1])
+local pending = {queued = true, started = true, deferred = true, scheduled = true}
+local ids = redis.call('ZRANGE', KEYS[1], 0, -1, 'WITHSCORES')
+for i = 1, #ids, 2 do
+  local status = redis.call('HGET', 'rq:job:' .. ids[i], 'status')
+  if (status and not pending[status]) or (not status and tonumber(ids[i + 1]) + tonumber(ARGV[3]) < now) then
+    redis.call('ZREM', KEYS[1], ids[i])
+  end
+end
+if redis.call('ZCARD', KEYS[1]) >= tonumber(ARGV[1]) then
+  return 0
+end
+redis.call('ZADD', KEYS[1], now, ARGV[2])
+return 1
+"""
 
 
 class ConfigurationError(RuntimeError):
@@ -237,6 +266,7 @@ class RqJobs:
         self.grade_q, self.render_q = queues(self.conn)
         # Redis calls block: they run here.  A batch waits on one of these threads.
         self._threads = ThreadPoolExecutor(max_workers=32, thread_name_prefix="shadeplay-redis")
+        self._admit = self.conn.register_script(ADMIT)
 
     def _io(self, fn, *args):
         return asyncio.get_running_loop().run_in_executor(self._threads, partial(fn, *args))
@@ -244,13 +274,25 @@ class RqJobs:
     async def start(self, service) -> None:
         await self._io(check, self.conn, self.settings)
 
-    async def create(self, kind: str, request: dict, total: int, identity: str | None = None) -> str:
+    async def create(self, kind: str, request: dict, total: int, identity: str | None = None,
+                     limit: int | None = None) -> str:
         ttl = self.settings.job_ttl_s
 
         def enqueue() -> str:
-            job = self.grade_q.enqueue_call(
-                GRADE_TASK, args=(request,), job_id=uuid.uuid4().hex, result_ttl=ttl, failure_ttl=ttl,
-                timeout=GRADE_TIMEOUT_S, meta={"done": 0, "total": total, "identity": identity}, retry=Retry(max=RETRIES))
+            job_id = uuid.uuid4().hex
+            outstanding = OUTSTANDING.format(identity)
+            if limit is not None and not self._admit(keys=[outstanding], args=[limit, job_id, ADMIT_GRACE_S]):
+                raise too_many(limit)
+            try:
+                job = self.grade_q.enqueue_call(
+                    GRADE_TASK, args=(request,), job_id=job_id, result_ttl=ttl, failure_ttl=ttl,
+                    timeout=GRADE_TIMEOUT_S, meta={"done": 0, "total": total, "identity": identity},
+                    retry=Retry(max=RETRIES))
+            except BaseException:
+                if limit is not None:
+                    with contextlib.suppress(Exception):
+                        self.conn.zrem(outstanding, job_id)  # not queued: its place is free again
+                raise
             return job.id
 
         return await self._io(enqueue)
@@ -289,6 +331,8 @@ class RqJobs:
         # The tombstone first: a worker that takes the job meanwhile sees it.
         self.conn.set(TOMBSTONE.format(job_id), 1, ex=TOMBSTONE_TTL_S)
         job.delete()  # its hash, results, executions, and its place in the queue and registries
+        meta = job.meta if isinstance(job.meta, dict) else {}
+        self.conn.zrem(OUTSTANDING.format(meta.get("identity")), job_id)  # its place free now, not at the next check
         return True
 
     async def delete(self, job_id: str) -> bool:

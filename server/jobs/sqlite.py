@@ -111,12 +111,32 @@ class JobStore:
         with self._lock:
             return self._db.execute(sql, args).fetchall()
 
-    def create(self, kind: str, request: dict, total: int, identity: str | None = None) -> str:
+    def create(self, kind: str, request: dict, total: int, identity: str | None = None,
+               limit: int | None = None) -> str:
+        """A new queued job's id.  With ``limit``: refused (server.jobs.too_many) where
+        ``identity`` already has that many queued or running, counted in the insert's own
+        write transaction (BEGIN IMMEDIATE), so that no other writer, of this process or
+        another replica's, creates one between the count and the insert."""
+        from server.jobs import too_many  # server.jobs imports this module
+
         job_id = uuid.uuid4().hex
-        self._exec(
-            "INSERT INTO jobs (id, kind, status, total, request, created, identity) VALUES (?, ?, 'queued', ?, ?, ?, ?)",
-            (job_id, kind, total, json.dumps(request, sort_keys=True), self.clock(), identity),
-        )
+        with self._lock:
+            self._db.execute("BEGIN IMMEDIATE")
+            try:
+                if limit is not None:
+                    (outstanding,), = self._db.execute(
+                        "SELECT COUNT(*) FROM jobs WHERE identity IS ? AND status IN ('queued', 'running')",
+                        (identity,)).fetchall()
+                    if outstanding >= limit:
+                        raise too_many(limit)
+                self._db.execute(
+                    "INSERT INTO jobs (id, kind, status, total, request, created, identity) "
+                    "VALUES (?, ?, 'queued', ?, ?, ?, ?)",
+                    (job_id, kind, total, json.dumps(request, sort_keys=True), self.clock(), identity))
+            except BaseException:
+                self._db.execute("ROLLBACK")
+                raise
+            self._db.execute("COMMIT")
         return job_id
 
     def get(self, job_id: str) -> dict | None:
@@ -275,11 +295,12 @@ class SqliteJobs:
         await self.purge()
         await self._io(self.store.reclaim)  # converts an older file to incremental vacuum, once
 
-    async def create(self, kind: str, request: dict, total: int, identity: str | None = None) -> str:
+    async def create(self, kind: str, request: dict, total: int, identity: str | None = None,
+                     limit: int | None = None) -> str:
         # Below the free-space floor a job is refused before it is written: its result
         # could not be stored.
         require_free(Path(self.settings.jobs_db).parent, self.settings.min_free_mb, "a new job")
-        job_id = await self._io(self.store.create, kind, request, total, identity)
+        job_id = await self._io(self.store.create, kind, request, total, identity, limit)
         self._wakeup.set()
         return job_id
 

@@ -39,7 +39,7 @@ ERROR_STATUSES = {
     "render": {413, 422, 502, 503, 504}, "renderBatch": {413, 422, 504}, "composeShader": {413, 422, 504},
     "listAssets": {504}, "uploadAsset": {413, 422, 503, 504, 507}, "getAsset": {404, 504},
     "deleteAsset": {404, 504}, "deleteJob": {404, 504},
-    "bake": {413, 422, 502, 503, 504, 507}, "grade": {413, 422, 502, 503, 504, 507}, "getJob": {404, 504},
+    "bake": {413, 422, 502, 503, 504, 507}, "grade": {413, 422, 429, 502, 503, 504, 507}, "getJob": {404, 504},
     "compare": {413, 422, 502, 503, 504}, "measureTradeoff": {413, 422, 502, 503, 504},
     "getSceneSchema": {504}, "listMaterials": {504}, "getLiveness": {504}, "getHealth": {502, 503, 504},
     "getReadiness": {503, 504}, "getMetrics": {504},
