@@ -30,8 +30,10 @@ from dataclasses import dataclass, field
 from typing import Any
 
 from server.errors import ShadeplayError
+from server.protocol import Bake, GradePair, Render, TradeoffReference, TradeoffSetting
 from server.quality.grading import overlay
 from server.scene.parse import parse_scene, scene_hash
+from server.scene.schema import Scene
 
 # --- coefficients: ms on the measuring machine (2 cores shared with other work, llvmpipe),
 # fitted to 15 cases each rendered once on a fresh pool of 2 render processes, as deployed
@@ -319,25 +321,56 @@ def admit_grade(req: dict, settings, speed: Speed, assets=None) -> None:
         _admit_total(costs, settings, speed, "the grade")
 
 
-def sweep_cost(plan: dict, parse, assets=None, max_samples: int = MAX_SAMPLES) -> Cost:
-    """A checked /v1/tradeoff plan: the reference, then per setting one warm-up render and
-    ``repeats`` timed ones (and its bake)."""
-    base = parse(plan["scene"], ("scene",))
+def reference_cost(base) -> Cost:
+    """A sweep's float64 reference of its scene ``base``."""
     env = base.environment
     kind = "plain"
     if env is not None and env.reflect is not None:
         kind = "ibl" if base.lighting == "ggx" else "glossy" if env.reflect.roughness > 0 else "plain"
     big = "height" if base.height > base.width else "width"
-    cost = Cost({"reference": REFERENCE_RAY_MS[kind] * REFERENCE_RAYS * base.width * base.height}, ["scene", big],
+    return Cost({"reference": REFERENCE_RAY_MS[kind] * REFERENCE_RAYS * base.width * base.height}, ["scene", big],
                 f"the float64 reference at {base.width}×{base.height} px × {REFERENCE_RAYS} rays")
+
+
+def setting_cost(scene, settings: dict, repeats: int, points: int = 1, assets=None,
+                 max_samples: int = MAX_SAMPLES) -> Cost:
+    """One setting of a sweep: its bake, a warm-up render and ``repeats`` timed ones."""
+    one = render_cost(scene, assets, max_samples)
+    runs = Cost({k: v * (repeats + 1) for k, v in one.terms.items()}, ["knobs"],
+                f"{points} settings × {repeats + 1} renders, the costliest {one.describe}")
+    bake = settings.get("bake") or 0
+    return runs + Cost({"bake": BAKE_TEXEL_MS * bake * bake}, ["knobs", "bake"], f"bakes of {bake}² texels")
+
+
+def sweep_cost(plan: dict, parse, assets=None, max_samples: int = MAX_SAMPLES) -> Cost:
+    """A checked /v1/tradeoff plan: the reference, then per setting one warm-up render and
+    ``repeats`` timed ones (and its bake)."""
+    cost = reference_cost(parse(plan["scene"], ("scene",)))
     for point in plan["points"]:
         scene = parse(point["scene"], ("knobs",))
-        one = render_cost(scene, assets, max_samples)
-        runs = Cost({k: v * (plan["repeats"] + 1) for k, v in one.terms.items()}, ["knobs"],
-                    f"{len(plan['points'])} settings × {plan['repeats'] + 1} renders, the costliest {one.describe}")
-        bake = point["settings"].get("bake") or 0
-        cost = cost + runs + Cost({"bake": BAKE_TEXEL_MS * bake * bake}, ["knobs", "bake"], f"bakes of {bake}² texels")
+        cost = cost + setting_cost(scene, point["settings"], plan["repeats"], len(plan["points"]), assets, max_samples)
     return cost
+
+
+def job_estimate_s(job, speed: Speed, assets=None) -> float:
+    """Seconds a render process's job (server/protocol.py) should take on this deployment:
+    the fair share's weight (server/worker/fair_share.py).  0 for a job without a validated
+    scene (Info; the pool's own warm-up scenes, sent as dicts)."""
+    if isinstance(job, Render):
+        ms = render_cost(job.scene, assets, speed.max_samples).ms if isinstance(job.scene, Scene) else 0.0
+    elif isinstance(job, GradePair):
+        ref = job.reference.get("scene")
+        ms = pair_cost(ref, job.submission, assets, speed.max_samples).ms if (ref or job.submission) else 0.0
+    elif isinstance(job, Bake):
+        ms = render_cost(job.scene, assets, speed.max_samples).ms + BAKE_TEXEL_MS * job.size * job.size
+    elif isinstance(job, TradeoffReference):
+        ms = reference_cost(Scene.model_validate(job.plan["scene"])).ms
+    elif isinstance(job, TradeoffSetting):
+        scene = Scene.model_validate(job.point["scene"])
+        ms = setting_cost(scene, job.point["settings"], job.repeats, 1, assets, speed.max_samples).ms
+    else:
+        ms = 0.0
+    return ms * speed.factor / 1e3
 
 
 def admit_tradeoff(plan: dict, parse, settings, speed: Speed, assets=None) -> None:

@@ -62,7 +62,9 @@ def create_app(settings: Settings | None = None) -> FastAPI:
             config={"asset_dir": str(Path(settings.asset_dir).resolve()),
                     "memory_limit_mb": settings.render_memory_limit_mb()},
             crash_retries=settings.crash_retries, ping_timeout_s=settings.ping_timeout_s,
+            max_waiting=settings.max_queue_per_identity, budget_s=settings.render_seconds_per_minute,
         )
+        pool.assets = app.state.assets
         app.state.render_service = RenderService(pool, PngCache(settings.png_cache_bytes), metrics)
         # First the job backend: a Redis that refuses us stops the start here, before any
         # render process is spawned, saying why (server/jobs/rq.py).

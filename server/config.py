@@ -59,6 +59,13 @@ class Settings(BaseSettings):
     # 429 rate_limited.  Admins (and so SHADEPLAY_AUTH=off's local admin) are exempt; the
     # anonymous identity (SHADEPLAY_AUTH=optional) is one identity, all its callers one count.
     max_jobs_per_identity: int = Field(8, ge=1)
+    # Fair share between identities (docs/reliability.md): jobs one identity may have
+    # waiting for a render process (one more: 429 rate_limited), and the render processes'
+    # seconds a student's (or the anonymous identity's) jobs may take in a minute before
+    # their new requests are answered 429 rate_limited (0: no budget).  The local user of
+    # SHADEPLAY_AUTH=off is held to neither.
+    max_queue_per_identity: int = Field(16, ge=1)
+    render_seconds_per_minute: float = Field(30.0, ge=0)
     # ...unless a Redis URL is set: then async grades and batch renders go through an RQ
     # queue that `python -m server worker` processes on any number of machines.  Give the
     # ACL user in the URL (redis://shadeplay@redis:6379/0; rediss:// for TLS across hosts)

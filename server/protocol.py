@@ -76,12 +76,22 @@ class GradePair(Job):
 
 
 @dataclass(frozen=True)
-class Tradeoff(Job):
-    """A whole sweep, checked by the web process (server/quality/requests.py:
-    TradeoffRequest.plan), measured on one render process so that its times compare: the JSON
-    answer of /v1/tradeoff."""
+class TradeoffReference(Job):
+    """A checked /v1/tradeoff plan's float64 reference (server/quality/requests.py:
+    TradeoffRequest.plan; only its ``scene`` is read): ``(truth, seconds)``."""
 
     plan: dict
+
+
+@dataclass(frozen=True)
+class TradeoffSetting(Job):
+    """One setting of a checked plan (``{"settings", "scene"}``), rendered ``repeats`` times
+    back to back on one render process and compared with ``truth`` (the reference's
+    float64 image): one entry of the answer's ``points``."""
+
+    point: dict
+    truth: np.ndarray
+    repeats: int
 
 
 @dataclass(frozen=True)

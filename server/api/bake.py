@@ -10,7 +10,7 @@ from fastapi import APIRouter, Request, Response
 from fastapi.responses import JSONResponse
 
 from server.api.body import read_json
-from server.api.deps import AssetsDep, CpuDep, PoolDep, SettingsDep
+from server.api.deps import AssetsDep, BudgetDep, CpuDep, PoolDep, SettingsDep
 from server.api.models import BakeResult
 from server.api.openapi import BINARY, BODY, RENDERS, errors, header, json_body
 from server.api.requests import BakeRequest, parse
@@ -38,7 +38,8 @@ AS_PNG = {"content": {"image/png": {"schema": BINARY}}, "headers": {"X-Shadeplay
         **errors(*BODY, *RENDERS, 507),
     },
 )
-async def bake(request: Request, pool: PoolDep, cpu: CpuDep, settings: SettingsDep, assets: AssetsDep) -> Response:
+async def bake(request: Request, pool: PoolDep, cpu: CpuDep, settings: SettingsDep, assets: AssetsDep,
+               _: BudgetDep) -> Response:
     root = assets.root
     require_free(root, settings.min_free_mb, "the bake")
     body = parse(BakeRequest, await read_json(request, settings.max_body_bytes), settings, assets)

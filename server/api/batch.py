@@ -26,7 +26,7 @@ from fastapi.responses import StreamingResponse
 
 from server.admission import admit_many, speed_of
 from server.api.body import read_json
-from server.api.deps import AssetsDep, JobsDep, SettingsDep
+from server.api.deps import AssetsDep, BudgetDep, JobsDep, SettingsDep
 from server.api.openapi import BODY, binary, errors, header, json_body
 from server.api.requests import BatchRequest, parse
 from server.errors import RenderFailed, ShadeplayError
@@ -79,10 +79,11 @@ class _Sink:
                     "the renders end)",
                     "application/zip",
                     headers={"Content-Disposition": header('attachment; filename="renders.zip"', required=True)}),
-        **errors(*BODY),
+        **errors(*BODY, 429),  # 429: the caller's render budget (server/api/deps.py: within_budget)
     },
 )
-async def render_batch(request: Request, jobs: JobsDep, settings: SettingsDep, assets: AssetsDep) -> StreamingResponse:
+async def render_batch(request: Request, jobs: JobsDep, settings: SettingsDep, assets: AssetsDep,
+                       _: BudgetDep) -> StreamingResponse:
     scenes = parse(BatchRequest, await read_json(request, settings.max_body_bytes), settings).scenes
     entries: list[dict] = []
     valid: list[tuple[int, object]] = []

@@ -52,6 +52,17 @@ async def get_assets(request: Request, identity: Annotated[Identity, Depends(ide
     return request.app.state.assets.visible_to(identity)
 
 
+async def within_budget(request: Request, identity: Annotated[Identity, Depends(identify)]) -> Identity:
+    """The caller, unless a student (or the anonymous identity) whose jobs took more than
+    SHADEPLAY_RENDER_SECONDS_PER_MINUTE of render processes' time in the last minute: then
+    429 rate_limited with the seconds until they are within it (server/worker/fair_share.py).
+    Instructors and admins are not budgeted; their jobs still take turns."""
+    pool = getattr(request.app.state, "pool", None)
+    if pool is not None and identity.role == "student":
+        pool.check_budget(identity.name)
+    return identity
+
+
 def get_jobs(request: Request) -> Jobs:
     """The job backend create_app chose (SQLite, or Redis with SHADEPLAY_REDIS_URL)."""
     return request.app.state.jobs
@@ -67,3 +78,5 @@ CpuDep = Annotated[CpuPool, Depends(get_cpu)]
 # Who is asking (server/auth/http.py): any identity, or an admin's.
 IdentityDep = Annotated[Identity, Depends(identify)]
 AdminDep = Annotated[Identity, Depends(require_admin)]
+# A route that renders: the caller, within their render budget.
+BudgetDep = Annotated[Identity, Depends(within_budget)]

@@ -9,7 +9,7 @@ from fastapi.responses import JSONResponse, Response
 
 from server.admission import SAFETY, admit_grade, pair_cost, refuse, speed_of
 from server.api.body import read_json
-from server.api.deps import AssetsDep, IdentityDep, JobsDep, RenderDep, SettingsDep
+from server.api.deps import AssetsDep, BudgetDep, IdentityDep, JobsDep, RenderDep, SettingsDep
 from server.api.models import Comparison, GradeResult, Job, JobQueued
 from server.api.openapi import BODY, RENDERS, errors, json_body
 from server.api.requests import CompareRequest, GradeRequest, parse
@@ -48,7 +48,7 @@ def crash_hook(request: Request, settings) -> dict | None:
     },
 )
 async def grade_route(request: Request, service: RenderDep, settings: SettingsDep, assets: AssetsDep,
-                      jobs: JobsDep, identity: IdentityDep) -> JSONResponse:
+                      jobs: JobsDep, identity: BudgetDep) -> JSONResponse:
     req = parse(GradeRequest, await read_json(request, settings.max_body_bytes), settings).request()
     admit_grade(req, settings, speed_of(request), assets)  # admission by cost, before anything is queued
     debug = crash_hook(request, settings)
@@ -103,7 +103,8 @@ async def delete_job(job_id: str, jobs: JobsDep, identity: IdentityDep) -> Respo
 
 @router.post("/v1/compare", operation_id="compare", openapi_extra=json_body(CompareRequest), response_model=Comparison,
              responses=errors(*BODY, *RENDERS))
-async def compare_route(request: Request, service: RenderDep, settings: SettingsDep, assets: AssetsDep) -> JSONResponse:
+async def compare_route(request: Request, service: RenderDep, settings: SettingsDep, assets: AssetsDep,
+                        _: BudgetDep) -> JSONResponse:
     body = parse(CompareRequest, await read_json(request, settings.max_body_bytes), settings, assets)
     a, b = body.a, body.b
     # A graded pair (a the reference, as compare(a, b) always took it): both rendered and

@@ -33,7 +33,8 @@ ADMIN_ONLY = [Depends(require_admin)]
 async def healthz(pool: PoolDep) -> JSONResponse:
     # Asked of a live worker, so a service whose render processes cannot answer is not "ok".
     info = await pool.info()
-    return JSONResponse({"status": "ok", "workers": pool.size, "worker_pids": pool.pids, "restarts": pool.restarts, "gl": info})
+    return JSONResponse({"status": "ok", "workers": pool.size, "worker_pids": pool.pids, "restarts": pool.restarts, "gl": info,
+                         "fair_share": pool.fair_share.snapshot() if pool.fair_share is not None else {}})
 
 
 @router.get("/readyz", operation_id="getReadiness", response_model=Readiness, responses=errors(503))

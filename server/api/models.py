@@ -98,12 +98,22 @@ class GlInfo(Open):
     rss_bytes: int | None = Field(description="the render process's resident memory")
 
 
+class ShareOf(Answer):
+    """One identity's place in the render processes' fair share (server/worker/fair_share.py)."""
+
+    waiting: int = Field(description="its jobs waiting for a render process")
+    running: int = Field(description="its jobs on a render process now")
+    used_s: float = Field(description="render processes' seconds its jobs took in the last minute")
+
+
 class Health(Answer):
     status: Literal["ok"]
     workers: int
     worker_pids: list[int]
     restarts: int
     gl: GlInfo
+    fair_share: dict[str, ShareOf] = Field(
+        default_factory=dict, description="per identity with work now or in the last minute (by its name)")
 
 
 class Readiness(Answer):

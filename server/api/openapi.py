@@ -59,7 +59,9 @@ ERRORS = {
          "revoked or malformed); WWW-Authenticate says which",
     403: "forbidden: the token's role is too low for this route (insufficient_scope)",
     404: "not found: unknown_asset, unknown_job",
-    429: "rate_limited: this identity has SHADEPLAY_MAX_JOBS_PER_IDENTITY async grades queued or running; "
+    429: "rate_limited: this identity is past one of its limits (docs/reliability.md, fair share): "
+         "SHADEPLAY_MAX_JOBS_PER_IDENTITY async grades queued or running, SHADEPLAY_MAX_QUEUE_PER_IDENTITY "
+         "jobs waiting for a render process, or a student's SHADEPLAY_RENDER_SECONDS_PER_MINUTE; "
          "Retry-After says when to try again",
     413: "body_too_large (SHADEPLAY_MAX_BODY_BYTES, SHADEPLAY_MAX_UPLOAD_BYTES) or too_large (an upload's mesh "
          "or image over its limit)",
@@ -80,7 +82,7 @@ WWW_AUTHENTICATE = {"WWW-Authenticate": header('the bearer challenge: Bearer rea
 AUTHENTICATED = (401,)  # a route that needs an identity (server/auth/http.py)
 ADMIN = (401, 403)  # a route for admins only
 BODY = (413, 422)  # a route that reads a body
-RENDERS = (502, 503, 504)  # a route that waits on a render process
+RENDERS = (429, 502, 503, 504)  # a route that waits on a render process (429: the caller's fair share)
 
 
 def errors(*statuses: int) -> dict[int, dict]:

@@ -15,7 +15,7 @@ from fastapi import APIRouter, Request, Response
 
 from server.admission import admit_scene, speed_of
 from server.api.body import read_json
-from server.api.deps import AssetsDep, RenderDep, SettingsDep
+from server.api.deps import AssetsDep, BudgetDep, RenderDep, SettingsDep
 from server.api.openapi import BODY, RENDERS, SCENE_REF, binary, body, errors, header
 from server.config import Settings
 from server.encode import DEFAULT_JPEG_QUALITY, MEDIA_TYPES
@@ -142,7 +142,8 @@ RENDER_HEADERS = {
         **errors(*BODY, *RENDERS),
     },
 )
-async def render(request: Request, renderer: RenderDep, settings: SettingsDep, assets: AssetsDep) -> Response:
+async def render(request: Request, renderer: RenderDep, settings: SettingsDep, assets: AssetsDep,
+                 _: BudgetDep) -> Response:
     t0 = time.perf_counter()
     fmt = requested_format(request)
     scene = parse_scene(await read_json(request, settings.max_body_bytes), settings, assets=assets)

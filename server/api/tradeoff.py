@@ -1,4 +1,4 @@
-"""POST /v1/tradeoff: a scene's speed–accuracy trade, measured on one render process."""
+"""POST /v1/tradeoff: a scene's speed–accuracy trade, its reference and each setting a job of its own."""
 
 from __future__ import annotations
 
@@ -9,7 +9,7 @@ from fastapi.responses import JSONResponse
 
 from server.admission import Speed, admit_tradeoff
 from server.api.body import read_json
-from server.api.deps import AssetsDep, PoolDep, SettingsDep
+from server.api.deps import AssetsDep, BudgetDep, PoolDep, SettingsDep
 from server.api.models import TradeoffResult
 from server.api.openapi import BODY, RENDERS, errors, json_body
 from server.api.requests import TradeoffRequest, parse
@@ -20,9 +20,10 @@ router = APIRouter(tags=["quality"])
 
 @router.post("/v1/tradeoff", operation_id="measureTradeoff", openapi_extra=json_body(TradeoffRequest),
              response_model=TradeoffResult, responses=errors(*BODY, *RENDERS))
-async def tradeoff(request: Request, pool: PoolDep, settings: SettingsDep, assets: AssetsDep) -> JSONResponse:
+async def tradeoff(request: Request, pool: PoolDep, settings: SettingsDep, assets: AssetsDep,
+                   _: BudgetDep) -> JSONResponse:
     plan = parse(TradeoffRequest, await read_json(request, settings.max_body_bytes), settings, assets).plan
-    # The whole sweep runs on one render process within SHADEPLAY_TRADEOFF_TIMEOUT_S.
+    # Admitted when its sum fits SHADEPLAY_TRADEOFF_TIMEOUT_S; each of its jobs runs within it too.
     parse_point = lambda d, prefix=(): parse_scene(d, settings, prefix=prefix, assets=assets)
     admit_tradeoff(plan, parse_point, settings, Speed.of(pool), assets)
     answer = await pool.tradeoff(plan, settings.tradeoff_timeout_s)

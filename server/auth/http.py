@@ -17,7 +17,7 @@ from typing import Annotated
 from fastapi import Depends, Request
 from fastapi.security import HTTPAuthorizationCredentials, HTTPBearer
 
-from server.auth.identity import ANONYMOUS, LOCAL, Identity
+from server.auth.identity import ANONYMOUS, LOCAL, Identity, asking
 from server.auth.tokens import MAX_TOKEN_CHARS, TokenStore
 from server.errors import ShadeplayError
 
@@ -84,6 +84,7 @@ async def identify(request: Request,
                 raise unauthorized("unknown or revoked token", "invalid_token")
             identity = found
     request.state.identity = identity
+    asking.set(identity)  # the render pool's fair share reads it (server/worker/fair_share.py)
     return identity
 
 

@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+from contextvars import ContextVar
 from dataclasses import dataclass
 from typing import Literal, get_args
 
@@ -29,3 +30,8 @@ class Identity:
 
 LOCAL = Identity("local", "admin")
 ANONYMOUS = Identity("anonymous", "student", anonymous=True)
+
+# Who the work in this context is for: set where a request is identified (server/auth/http.py)
+# and by the job runner for a job's owner; read by the render pool's fair share.  Tasks
+# started within a request (a batch's scenes, a grade's pairs) inherit it.  None: the local user.
+asking: ContextVar[Identity | None] = ContextVar("shadeplay_asking", default=None)

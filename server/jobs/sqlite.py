@@ -45,6 +45,7 @@ from concurrent.futures import ThreadPoolExecutor
 from functools import partial
 from pathlib import Path
 
+from server.auth.identity import Identity, asking
 from server.disk import require_free
 from server.errors import RenderFailed, ShadeplayError, public_message
 from server.quality.grading import NothingGraded, grade
@@ -66,12 +67,13 @@ CREATE TABLE IF NOT EXISTS jobs (
     attempts INTEGER NOT NULL DEFAULT 0,
     owner TEXT,                  -- the store that runs it (status running)
     identity TEXT,               -- whose job: the name of the identity that created it
-    finished REAL                -- when it ended (done or failed): retention counts from here
+    finished REAL,               -- when it ended (done or failed): retention counts from here
+    started REAL                 -- when it was last claimed: whose turn is next (claim_next)
 )
 """
 # Columns a file from an older service lacks, added when it is opened.  A job from before
 # identities has none: only an admin reads it.
-MIGRATIONS = {"owner": "owner TEXT", "identity": "identity TEXT", "finished": "finished REAL"}
+MIGRATIONS = {"owner": "owner TEXT", "identity": "identity TEXT", "finished": "finished REAL", "started": "started REAL"}
 # How often a running service looks for jobs whose owner died.
 ADOPT_S = 2.0
 # After a failure of the runner's own (the store's writes), it tries again this much later.
@@ -99,6 +101,9 @@ class JobStore:
         for name, decl in MIGRATIONS.items():
             if name not in columns:
                 self._db.execute(f"ALTER TABLE jobs ADD COLUMN {decl}")
+        # claim_next's turn (each identity's last claim) and the queued jobs, by index.
+        self._db.execute("CREATE INDEX IF NOT EXISTS jobs_identity_started ON jobs (identity, started)")
+        self._db.execute("CREATE INDEX IF NOT EXISTS jobs_status_created ON jobs (status, created)")
         self._lock = threading.Lock()
         # This store's owner token, and the lock that says it is alive.
         self._owners = path.with_name(path.name + ".owners")
@@ -154,17 +159,22 @@ class JobStore:
             out["error"] = json.loads(error)
         return out
 
-    def claim_next(self) -> tuple[str, dict] | None:
-        """The oldest queued job, now running and owned by this store: atomic across processes."""
+    def claim_next(self) -> tuple[str, dict, str | None] | None:
+        """The next queued job, now running and owned by this store: atomic across processes.
+        Identities take turns: the oldest job of the identity whose last job was claimed
+        longest ago (one never served first), so that one student's backlog of grades does
+        not hold back another's.  (id, request, identity)."""
         rows = self._exec(
-            "UPDATE jobs SET status = 'running', done = 0, attempts = attempts + 1, owner = ? "
-            "WHERE id = (SELECT id FROM jobs WHERE status = 'queued' ORDER BY created, id LIMIT 1) "
-            "AND status = 'queued' RETURNING id, request",
-            (self.owner,),
+            "UPDATE jobs SET status = 'running', done = 0, attempts = attempts + 1, owner = ?, started = ? "
+            "WHERE id = (SELECT q.id FROM jobs AS q WHERE q.status = 'queued' ORDER BY "
+            "(SELECT MAX(s.started) FROM jobs AS s WHERE s.identity IS q.identity) NULLS FIRST, "
+            "q.created, q.id LIMIT 1) "
+            "AND status = 'queued' RETURNING id, request, identity",
+            (self.owner, self.clock()),
         )
         if not rows:
             return None
-        return rows[0][0], json.loads(rows[0][1])
+        return rows[0][0], json.loads(rows[0][1]), rows[0][2]
 
     def progress(self, job_id: str, done: int) -> None:
         self._exec("UPDATE jobs SET done = ? WHERE id = ? AND owner = ?", (done, job_id, self.owner))
@@ -362,9 +372,12 @@ class SqliteJobs:
         finally:
             self._runner_stopped = True
 
-    async def _run_job(self, job_id: str, req: dict) -> None:
+    async def _run_job(self, job_id: str, req: dict, identity: str | None = None) -> None:
         service = self.service
         task = None
+        # Its pairs take their turns in the render pool as its owner's (server/worker/fair_share.py);
+        # the task below copies this context.  A job from before identities is the local user's.
+        asking.set(None if identity in (None, "local") else Identity(identity, "student"))
         try:
             # A stored request is parsed again by the route's model: one stored before a check
             # existed (a threshold of 1e400) fails with that check's error instead of a result

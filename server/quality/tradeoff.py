@@ -1,7 +1,8 @@
 """The speed–accuracy trade of one scene, measured (docs/tradeoff.md).
 
-A sweep renders the scene at every combination of the knobs' values, each ``repeats``
-times on one renderer (one render process), and compares each with the float64 reference:
+A sweep renders the scene at every combination of the knobs' values, each setting
+``repeats`` times back to back on one render process (each setting a job of its own, so
+that a sweep takes turns with other identities' work), and compares each with the float64 reference:
 the scene's analytic sphere, each pixel the average over 4×4 points of its area, so that
 antialiasing counts.  Time is the median of the repeats' render time (draw + readback +
 PNG encode, as a render request spends it, without the queue).  The Pareto frontier is
@@ -84,3 +85,21 @@ def pareto(points: list[dict], x: str = "time_ms", y: str = "rmse") -> list[int]
             frontier.append(i)
             best = points[i][y]
     return frontier
+
+
+def answer(points: list[dict], reference_s: float, repeats: int, renderer: str | None) -> dict:
+    """The JSON answer of /v1/tradeoff from its measured points (in the plan's order), each
+    marked on or off the frontier."""
+    frontier = pareto(points)
+    for i, p in enumerate(points):
+        p["pareto"] = i in frontier
+    return {
+        "units": {"time_ms": "median ms over repeats (draw, readback, encode)", "rmse": "1/255", "max_abs": "1/255",
+                  "flip": "mean FLIP of the 8-bit image vs the rounded reference"},
+        "reference": {"kind": "analytic sphere, float64", "samples_per_pixel": AREA_SAMPLES**2,
+                      "seconds": round(reference_s, 3)},
+        "repeats": repeats,
+        "renderer": renderer,
+        "points": points,
+        "frontier": frontier,
+    }

@@ -15,9 +15,11 @@ from typing import Any, Callable, TypeVar
 from server.encode import encode_image
 from server.gpu.bake import bake
 from server.gpu.renderer import Renderer
-from server.protocol import Bake, BakeResult, GradePair, Info, Job, Ping, Pong, Render, RenderResult, Tradeoff
+from server.protocol import (
+    Bake, BakeResult, GradePair, Info, Job, Ping, Pong, Render, RenderResult, TradeoffReference, TradeoffSetting,
+)
 from server.render.grading import grade_pair
-from server.render.tradeoff import measure
+from server.render.tradeoff import measure_reference, measure_setting
 from server.render.warnings import render_warnings
 from server.scene.parse import canonical
 from server.scene.schema import Scene
@@ -72,10 +74,19 @@ def _grade(renderer: Renderer, job: GradePair) -> dict:
     return grade_pair(lambda scene: renderer.render(scene).pixels, renderer.assets, job)
 
 
-@handles(Tradeoff)
-def _tradeoff(renderer: Renderer, job: Tradeoff) -> dict:
+def _rebuild(d: dict, prefix=()) -> dict:
     # The web process checked the plan against its limits and assets; here it is only rebuilt.
-    return measure(renderer, job.plan, lambda d, prefix=(): canonical(Scene.model_validate(d)))
+    return canonical(Scene.model_validate(d))
+
+
+@handles(TradeoffReference)
+def _tradeoff_reference(renderer: Renderer, job: TradeoffReference) -> tuple:
+    return measure_reference(job.plan, _rebuild)
+
+
+@handles(TradeoffSetting)
+def _tradeoff_setting(renderer: Renderer, job: TradeoffSetting) -> dict:
+    return measure_setting(renderer, job.point, job.truth, job.repeats, _rebuild)
 
 
 @handles(Bake)

@@ -1,5 +1,7 @@
 """The trade-off's render side: a checked plan (server/quality/requests.py: TradeoffRequest.plan)
-measured on one renderer, each setting against the float64 reference (docs/tradeoff.md).
+measured, each setting against the float64 reference (docs/tradeoff.md): the reference and
+each setting are jobs of their own (server/protocol.py: TradeoffReference, TradeoffSetting),
+so that a sweep takes turns with other identities' work.
 
 A "bake" knob bakes on the renderer's GPU side (server/gpu/bake.py, which stores nothing);
 the map is stored here, through the renderer's Assets (:func:`keep_baked`), and handed to
@@ -18,7 +20,7 @@ from server.assets.store import content_id, image_asset
 from server.gpu.bake import bake
 from server.gpu.renderer import Renderer
 from server.quality.metrics import flip_mean
-from server.quality.tradeoff import AREA_SAMPLES, IBL_REFERENCE_SAMPLES, pareto
+from server.quality.tradeoff import AREA_SAMPLES, IBL_REFERENCE_SAMPLES, answer
 from server.reference import reference_image
 from server.reference.ibl import cubemap_radiance
 from server.scene.baked import baked_scene
@@ -49,53 +51,51 @@ def keep_baked(renderer: Renderer, pixels: np.ndarray) -> str:
     return asset_id
 
 
-def measure(renderer: Renderer, plan: dict, parse) -> dict:
-    """Run a checked plan on ``renderer``: the JSON answer of /v1/tradeoff."""
+def measure_reference(plan: dict, parse) -> tuple[np.ndarray, float]:
+    """A checked plan's float64 truth (:func:`reference`) and the seconds it took."""
     t0 = time.perf_counter()
-    base = parse(plan["scene"], ("scene",))
-    truth = reference(base)
+    truth = reference(parse(plan["scene"], ("scene",)))
+    return truth, time.perf_counter() - t0
+
+
+def measure_setting(renderer: Renderer, point: dict, truth: np.ndarray, repeats: int, parse) -> dict:
+    """One setting of a checked plan (``{"settings", "scene"}``) on ``renderer``: baked first
+    if it asks, warmed once, rendered ``repeats`` times back to back and compared with
+    ``truth``; one entry of the answer's ``points``."""
     truth_8 = np.round(truth * 255.0).astype(np.uint8)
-    reference_s = time.perf_counter() - t0
-    out = []
-    for point in plan["points"]:
-        scene = parse(point["scene"], ("knobs",))
-        shown, bake_ms = point["scene"], None
-        if point["settings"].get("bake"):
-            # Baked once, before timing: the render then shows the map (a precomputation).
-            t = time.perf_counter()
-            baked = bake(renderer, scene, point["settings"]["bake"])
-            bake_ms = round((time.perf_counter() - t) * 1e3, 3)
-            shown = baked_scene(scene, keep_baked(renderer, baked.pixels))
-            scene = parse(shown, ("knobs",))
-        renderer.render(scene)  # warm: compile, upload; not timed
-        times = []
-        for _ in range(plan["repeats"]):
-            t = time.perf_counter()
-            result = renderer.render(scene)
-            result.png(scene.quality.png_bits)
-            times.append((time.perf_counter() - t) * 1e3)
-        d = np.abs(result.color.astype(np.float64) - truth) * 255.0
-        out.append({
-            "settings": point["settings"],
-            "scene": shown,
-            **({"bake_ms": bake_ms} if bake_ms is not None else {}),
-            "time_ms": round(statistics.median(times), 3),
-            "times_ms": [round(t, 3) for t in times],
-            "rmse": round(float(np.sqrt(np.mean(d * d))), 4),
-            "max_abs": round(float(d.max()), 3),
-            "flip": round(flip_mean(truth_8, result.pixels), 6),
-            "pixels_per_triangle": round(result.pixels_per_triangle, 3),
-        })
-    frontier = pareto(out)
-    for i, p in enumerate(out):
-        p["pareto"] = i in frontier
+    scene = parse(point["scene"], ("knobs",))
+    shown, bake_ms = point["scene"], None
+    if point["settings"].get("bake"):
+        # Baked once, before timing: the render then shows the map (a precomputation).
+        t = time.perf_counter()
+        baked = bake(renderer, scene, point["settings"]["bake"])
+        bake_ms = round((time.perf_counter() - t) * 1e3, 3)
+        shown = baked_scene(scene, keep_baked(renderer, baked.pixels))
+        scene = parse(shown, ("knobs",))
+    renderer.render(scene)  # warm: compile, upload; not timed
+    times = []
+    for _ in range(repeats):
+        t = time.perf_counter()
+        result = renderer.render(scene)
+        result.png(scene.quality.png_bits)
+        times.append((time.perf_counter() - t) * 1e3)
+    d = np.abs(result.color.astype(np.float64) - truth) * 255.0
     return {
-        "units": {"time_ms": "median ms over repeats (draw, readback, encode)", "rmse": "1/255", "max_abs": "1/255",
-                  "flip": "mean FLIP of the 8-bit image vs the rounded reference"},
-        "reference": {"kind": "analytic sphere, float64", "samples_per_pixel": AREA_SAMPLES**2,
-                      "seconds": round(reference_s, 3)},
-        "repeats": plan["repeats"],
-        "renderer": renderer.info.get("renderer"),
-        "points": out,
-        "frontier": frontier,
+        "settings": point["settings"],
+        "scene": shown,
+        **({"bake_ms": bake_ms} if bake_ms is not None else {}),
+        "time_ms": round(statistics.median(times), 3),
+        "times_ms": [round(t, 3) for t in times],
+        "rmse": round(float(np.sqrt(np.mean(d * d))), 4),
+        "max_abs": round(float(d.max()), 3),
+        "flip": round(flip_mean(truth_8, result.pixels), 6),
+        "pixels_per_triangle": round(result.pixels_per_triangle, 3),
     }
+
+
+def measure(renderer: Renderer, plan: dict, parse) -> dict:
+    """Run a checked plan on ``renderer`` in one go (the CLI and the benches; the service
+    sends its reference and each setting as jobs of their own): the JSON answer of /v1/tradeoff."""
+    truth, reference_s = measure_reference(plan, parse)
+    points = [measure_setting(renderer, point, truth, plan["repeats"], parse) for point in plan["points"]]
+    return answer(points, reference_s, plan["repeats"], renderer.info.get("renderer"))

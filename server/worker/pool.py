@@ -2,8 +2,12 @@
 
 A job that runs past the timeout is killed with its process, and a fresh process takes
 its place; so does a process that dies.  Either way the other workers keep serving.
-Jobs wait for a free process in a bounded queue: past ``max_queue`` waiting jobs the
-next is refused at once (503 with Retry-After) instead of piling up in memory.
+Jobs wait for a free process in bounded queues, one per identity, and processes go to
+identities in turn (server/worker/fair_share.py): past ``max_queue`` waiting jobs in all
+the next is refused at once (503 with Retry-After) instead of piling up in memory, and past
+``max_waiting`` of one identity's, that identity's (429 rate_limited).  Whose job it is
+comes from :data:`server.auth.identity.asking`, set where the request was identified (and
+by the job runner for an async grade's owner); none is the local user.
 
 The limits of a render process (docs/reliability.md, "Render processes: memory, crashes
 and hangs"):
@@ -39,15 +43,20 @@ from concurrent.futures import ThreadPoolExecutor
 from dataclasses import dataclass, replace
 from typing import Any, NoReturn
 
+from server.admission import Speed, job_estimate_s
+from server.auth.identity import asking
 from server.errors import RenderFailed, ShadeplayError
 from server.lru import LRU
 from server.metrics import Metrics
+from server.quality.tradeoff import answer
 from server.protocol import (
-    Bake, BakeResult, Done, Failed, GradePair, Info, Job, MiB, Ping, Ready, Render, RenderResult, Stop, Tradeoff,
+    Bake, BakeResult, Done, Failed, GradePair, Info, Job, MiB, Ping, Ready, Render, RenderResult, Stop, TradeoffReference,
+    TradeoffSetting,
     memory_exceeded,
 )
 from server.scene.schema import Scene
 from server.worker.compiler_crash import compiler_crashed, job_sources
+from server.worker.fair_share import FairShare
 from server.worker.launch import render_process
 
 log = logging.getLogger("shadeplay.pool")
@@ -248,8 +257,11 @@ class WorkerPool:
     def __init__(
         self, size: int, render_timeout_s: float, max_queue: int = 64, metrics: Metrics | None = None,
         config: dict | None = None, crash_retries: int = 2, ping_timeout_s: float = 2.0,
+        max_waiting: int = 16, budget_s: float = 0.0,
     ) -> None:
-        """``config``: handed to each render process: ``asset_dir``, ``memory_limit_mb``."""
+        """``config``: handed to each render process: ``asset_dir``, ``memory_limit_mb``.
+        ``max_waiting`` and ``budget_s`` (render seconds a minute; 0: none): each identity's
+        limits (server/worker/fair_share.py)."""
         self.size = size
         self.config = config or {}
         self.render_timeout_s = render_timeout_s
@@ -259,7 +271,10 @@ class WorkerPool:
         self.memory_limit_mb: int | None = self.config.get("memory_limit_mb")
         self.metrics = metrics or Metrics()
         self._executor = ThreadPoolExecutor(max_workers=size + 2, thread_name_prefix="shadeplay-pool")
-        self._idle: asyncio.Queue[_Worker] | None = None
+        # The idle processes and the identities' queues; None until start().
+        self._idle: FairShare[_Worker] | None = None
+        self._fair_limits = {"max_waiting": max_waiting, "budget_s": budget_s}
+        self.assets = None  # the web side's Assets, for uploads' triangle counts in the estimates (app.py)
         self._workers: set[_Worker] = set()
         self._respawns: set[asyncio.Task] = set()
         # Student sources the compiler crashed on twice: answered at once when sent again,
@@ -268,7 +283,6 @@ class WorkerPool:
         self._watchdog = _Watchdog(self._workers, self.memory_limit_mb * MiB) if self.memory_limit_mb else None
         self._next_index = 0
         self._closing = False
-        self.waiting = 0
         self.gl_info: dict | None = None
         self.restarts = 0
         self.rendered = 0  # renders completed, warm-ups included (calibrations not)
@@ -276,10 +290,19 @@ class WorkerPool:
         self._job_s = 0.05  # moving average of one job, for Retry-After
 
     async def start(self) -> None:
-        self._idle = asyncio.Queue()
+        self._idle = FairShare(self.size, **self._fair_limits)
         if self._watchdog is not None:
             self._watchdog.start()
         await asyncio.gather(*(self._add_worker() for _ in range(self.size)))
+
+    @property
+    def waiting(self) -> int:
+        """Jobs waiting for a render process, every identity's."""
+        return self._idle.waiting() if self._idle is not None else 0
+
+    @property
+    def fair_share(self) -> FairShare | None:
+        return self._idle
 
     @property
     def pids(self) -> list[int]:
@@ -323,7 +346,7 @@ class WorkerPool:
         self.metrics.worker_start.observe(self.last_start_s)
         self.gl_info = info
         self.rendered += 1
-        self._idle.put_nowait(worker)
+        self._idle.put(worker)
         self._set_ready()
 
     def _set_ready(self) -> None:
@@ -354,28 +377,52 @@ class WorkerPool:
         self._respawns.add(task)  # a reference, so that the task is not collected midway
         task.add_done_callback(self._respawns.discard)
 
+    def check_budget(self, who: str) -> None:
+        """429 rate_limited while ``who``'s jobs took more than its budget of render seconds
+        in the last minute (the routes ask this of a student's request before admitting it)."""
+        fair = self._idle
+        if fair is None or not fair.over_budget(who):
+            return
+        retry = fair.retry_after_s(who)
+        self.metrics.rejected.labels("render_budget").inc()
+        raise ShadeplayError(
+            "rate_limited",
+            f"your jobs took {fair.used_s(who):.1f} s of render processes' time in the last "
+            f"{fair.window_s:g} s, the limit (SHADEPLAY_RENDER_SECONDS_PER_MINUTE) is {fair.budget_s:g} s; "
+            f"retry in {retry} s",
+            status=429, headers={"Retry-After": str(retry)},
+        )
+
     def _retry_after_s(self) -> int:
         return max(1, math.ceil((self.waiting + 1) / self.size * self._job_s))
 
-    async def _next_idle(self) -> _Worker:
-        """The next idle render process that is alive (a dead one is replaced on the way)."""
-        self.waiting += 1
-        self.metrics.queue_depth.set(self.waiting)
+    async def _next_idle(self, who: str, cost_s: float) -> _Worker:
+        """The next idle render process that is alive, in ``who``'s turn (a dead one is
+        replaced on the way)."""
+        self.metrics.queue_depth.set(self.waiting + 1)
         try:
-            worker = await self._idle.get()
+            worker = await self._idle.get(who, cost_s)
             while not worker.process.is_alive():  # died while idle: replace it, take the next
                 log.error("render process %d died while idle", worker.index)
+                self._idle.ended(who, cost_s, 0.0)
                 self._replace(worker, "crash")
-                worker = await self._idle.get()
+                worker = await self._idle.get(who, cost_s)
             return worker
         finally:
-            self.waiting -= 1
             self.metrics.queue_depth.set(self.waiting)
 
-    def _refuse_if_full(self) -> None:
+    def _refuse_if_full(self, who: str) -> None:
         if self._idle is None or self._closing:
             raise ShadeplayError("not_ready", "the service is starting or stopping", status=503, headers={"Retry-After": "1"})
-        if self._idle.empty() and self.waiting >= self.max_queue:
+        if self._idle.full(who):
+            self.metrics.rejected.labels("identity_queue_full").inc()
+            raise ShadeplayError(
+                "rate_limited",
+                f"{self._idle.waiting(who)} jobs of yours are waiting for a render process, the limit "
+                f"(SHADEPLAY_MAX_QUEUE_PER_IDENTITY); send the next when one has finished",
+                status=429, headers={"Retry-After": str(self._retry_after_s())},
+            )
+        if self._idle.idle == 0 and self.waiting >= self.max_queue:
             self.metrics.rejected.labels("queue_full").inc()
             raise ShadeplayError(
                 "queue_full",
@@ -385,14 +432,17 @@ class WorkerPool:
                 headers={"Retry-After": str(self._retry_after_s())},
             )
 
-    async def _attempt(self, job: Job, timeout_s: float) -> tuple[Done | Failed, _Worker, float]:
-        """The job on the next sound idle process: (reply, worker, hand-off time).  A process
-        found dead or hung on the way is replaced and the next one taken (the job never
-        reached it); raises _Died with the worker when the process died during the job."""
+    async def _attempt(self, job: Job, timeout_s: float, who: str, cost_s: float) -> tuple[Done | Failed, _Worker, float]:
+        """The job on the next sound idle process in ``who``'s turn: (reply, worker, hand-off
+        time).  A process found dead or hung on the way is replaced and the next one taken
+        (the job never reached it); raises _Died with the worker when the process died during
+        the job.  The fair share is told when the job is over, with the seconds it held the
+        process (:meth:`_settle` tells it for a job whose request was cancelled)."""
         loop = asyncio.get_running_loop()
         while True:
-            worker = await self._next_idle()
+            worker = await self._next_idle(who, cost_s)
             t1 = time.perf_counter()
+            held = lambda: time.perf_counter() - t1
             self.metrics.in_flight.inc()
             worker.wake = self._watchdog.wake if self._watchdog is not None else None
             call = loop.run_in_executor(self._executor, worker.call, job, timeout_s, self.ping_timeout_s)
@@ -400,17 +450,21 @@ class WorkerPool:
                 # Shielded: a request cancelled at its deadline leaves the job to finish
                 # (its process then goes back to the idle queue, see _settle).
                 reply = await asyncio.shield(call)
+                self._idle.ended(who, cost_s, held())
                 return reply, worker, t1
             except _Gone:
                 # Dead before the job reached it (is_alive() can miss a just-killed one):
                 # the job never started, so the next process takes it.
                 log.error("render process %d had died while idle", worker.index)
+                self._idle.ended(who, cost_s, 0.0)
                 self._replace(worker, "crash")
             except _Hung:
                 log.error("render process %d did not answer a ping within %g s: replacing it",
                           worker.index, self.ping_timeout_s)
+                self._idle.ended(who, cost_s, 0.0)
                 self._replace(worker, "hang")
             except TimeoutError:
+                self._idle.ended(who, cost_s, held())
                 log.warning("render process %d ran past %.1f s: killing it", worker.index, timeout_s)
                 self._replace(worker, "timeout")
                 setting = "SHADEPLAY_RENDER_TIMEOUT_S" if timeout_s == self.render_timeout_s else "SHADEPLAY_TRADEOFF_TIMEOUT_S"
@@ -420,21 +474,24 @@ class WorkerPool:
                     status=504,
                 ) from None
             except _Died:
+                self._idle.ended(who, cost_s, held())
                 raise _Died(worker) from None
             except asyncio.CancelledError:
-                call.add_done_callback(lambda done, w=worker: self._settle(w, done))
+                call.add_done_callback(lambda done, w=worker: self._settle(w, done, who, cost_s, t1))
                 raise
             except BaseException:
                 # Anything else (a reply that would not unpickle, say): the process's state
                 # is unknown, so it is replaced rather than lost from the pool.
+                self._idle.ended(who, cost_s, held())
                 self._replace(worker, "lost")
                 raise
             finally:
                 self.metrics.in_flight.dec()
 
-    def _settle(self, worker: _Worker, done: asyncio.Future) -> None:
-        """A job whose request was cancelled has ended: its process is idle again if the
-        job ended as jobs do, else replaced."""
+    def _settle(self, worker: _Worker, done: asyncio.Future, who: str, cost_s: float, t1: float) -> None:
+        """A job whose request was cancelled has ended: its time is ``who``'s, and its process
+        is idle again if the job ended as jobs do, else replaced."""
+        self._idle.ended(who, cost_s, time.perf_counter() - t1)
         if done.cancelled() or done.exception() is not None:
             self._replace(worker, "lost")
         elif self._closing:
@@ -444,7 +501,7 @@ class WorkerPool:
             if isinstance(reply, Failed) and reply.replace:
                 self._replace(worker, "unsound")
             else:
-                self._idle.put_nowait(worker)
+                self._idle.put(worker)
 
     def _died_of_memory(self, worker: _Worker) -> bool:
         """Whether a process that died during a job ran out of memory: killed by the
@@ -459,19 +516,22 @@ class WorkerPool:
         raised here, as the project error or RenderFailed; so is a job whose processes died
         (see the module's docstring)."""
         timeout_s = timeout_s or self.render_timeout_s
-        self._refuse_if_full()
+        identity = asking.get()
+        who = identity.name if identity is not None else "local"
+        self._refuse_if_full(who)
         sources = job_sources(job)
         crasher = _sources_key(sources) if sources else None
         if crasher is not None and self._crashers.get(crasher):
             raise compiler_crashed(sources, 0)
         # A student shader gets one retry: a second death is the shader's, not the machine's.
         retries = min(1, self.crash_retries) if sources else self.crash_retries
+        cost_s = job_estimate_s(job, Speed.of(self), self.assets)
         t0 = time.perf_counter()
         attempts = 0
         while True:
             attempts += 1
             try:
-                reply, worker, t1 = await self._attempt(_numbered(job, attempts), timeout_s)
+                reply, worker, t1 = await self._attempt(_numbered(job, attempts), timeout_s, who, cost_s)
                 break
             except _Died as died:
                 worker = died.args[0]
@@ -498,7 +558,7 @@ class WorkerPool:
             log.warning("render process %d asked to be replaced after a failed job (%s)", worker.index, reply.type)
             self._replace(worker, "memory" if reply.type == "render_memory_exceeded" else "unsound")
         else:
-            self._idle.put_nowait(worker)
+            self._idle.put(worker)
         if isinstance(reply, Failed):
             _raise(reply, attempts)
         return reply, (t1 - t0) * 1e3, (t2 - t1) * 1e3, attempts
@@ -522,9 +582,17 @@ class WorkerPool:
         return dict(reply.result, attempts=attempts)
 
     async def tradeoff(self, plan: dict, timeout_s: float) -> dict:
-        """A whole sweep on one render process, so that its times compare."""
-        reply, _, _, _ = await self._call(Tradeoff(plan), timeout_s)
-        return reply.result
+        """A sweep as jobs of its own: the reference, then each setting in turn (its repeats
+        back to back on one process), so that it takes turns with other identities' work
+        instead of holding a process for minutes.  One setting at a time: the sweep never
+        times itself against its own other settings.  ``timeout_s``: each job's."""
+        reply, _, _, _ = await self._call(TradeoffReference(plan), timeout_s)
+        truth, reference_s = reply.result
+        points = []
+        for point in plan["points"]:
+            reply, _, _, _ = await self._call(TradeoffSetting(point, truth, plan["repeats"]), timeout_s)
+            points.append(reply.result)
+        return answer(points, reference_s, plan["repeats"], (self.gl_info or {}).get("renderer"))
 
     async def bake(self, scene: Scene | dict, size: int) -> tuple:
         """The scene's lighting as a size² map of its UVs: (pixels, meta)."""
@@ -548,7 +616,8 @@ class WorkerPool:
         stopped = 0
         while stopped < len(self._workers) and time.monotonic() < deadline:
             try:
-                worker = await asyncio.wait_for(self._idle.get(), timeout=max(0.01, deadline - time.monotonic()))
+                worker = await asyncio.wait_for(self._idle.get("", 0.0, exempt=True),
+                                                timeout=max(0.01, deadline - time.monotonic()))
             except asyncio.TimeoutError:
                 break
             try:

@@ -36,12 +36,12 @@ OPERATION_IDS = {
 }
 # The error statuses each operation documents (what the code can raise; 504 is every route's budget).
 ERROR_STATUSES = {
-    "render": {413, 422, 502, 503, 504}, "renderBatch": {413, 422, 504}, "composeShader": {413, 422, 504},
+    "render": {413, 422, 429, 502, 503, 504}, "renderBatch": {413, 422, 429, 504}, "composeShader": {413, 422, 504},
     "listAssets": {504}, "uploadAsset": {413, 422, 503, 504, 507}, "getAsset": {404, 504},
     "deleteAsset": {404, 504}, "deleteJob": {404, 504},
-    "bake": {413, 422, 502, 503, 504, 507}, "grade": {413, 422, 429, 502, 503, 504, 507}, "getJob": {404, 504},
-    "compare": {413, 422, 502, 503, 504}, "measureTradeoff": {413, 422, 502, 503, 504},
-    "getSceneSchema": {504}, "listMaterials": {504}, "getLiveness": {504}, "getHealth": {502, 503, 504},
+    "bake": {413, 422, 429, 502, 503, 504, 507}, "grade": {413, 422, 429, 502, 503, 504, 507}, "getJob": {404, 504},
+    "compare": {413, 422, 429, 502, 503, 504}, "measureTradeoff": {413, 422, 429, 502, 503, 504},
+    "getSceneSchema": {504}, "listMaterials": {504}, "getLiveness": {504}, "getHealth": {429, 502, 503, 504},
     "getReadiness": {503, 504}, "getMetrics": {504},
 }
 ERROR_REF = {"$ref": "#/components/schemas/Error"}

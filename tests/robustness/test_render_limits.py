@@ -76,7 +76,7 @@ class Pool:
 
     def settled(self) -> set[int]:
         """The pids once every process is back (a replacement spawned and warmed up)."""
-        wait_until(lambda: len(self.pool._workers) == self.pool.size and self.pool._idle.qsize() == self.pool.size,
+        wait_until(lambda: len(self.pool._workers) == self.pool.size and self.pool._idle.idle == self.pool.size,
                    120, "every render process idle")
         return set(self.pool.pids)
 
@@ -327,7 +327,7 @@ def test_a_cancelled_job_gives_its_process_back(limited):
     pool, before = limited
     pids, restarts = pool.settled(), pool.pool.restarts
     job = asyncio.run_coroutine_threadsafe(pool.pool.render(SMALL, {"sleep_s": 0.5}), pool.loop)
-    wait_until(lambda: pool.pool._idle.qsize() < pool.pool.size, 30, "the job handed to a process")
+    wait_until(lambda: pool.pool._idle.idle < pool.pool.size, 30, "the job handed to a process")
     job.cancel()
     assert pool.settled() == pids and pool.pool.restarts == restarts
     assert pool.render(SMALL).png == before
