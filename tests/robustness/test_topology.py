@@ -141,8 +141,12 @@ def topology(tmp_path_factory):
         # Queue workers take no HTTP, so no token; the web replicas share one tokens file.
         workers = [queue_worker(f"worker-{i}", d, base) for i in range(2)]
         procs += workers
+        # One student's token stands for the class's load: that student's render budget and
+        # waiting limit, which would refuse it as one student's, are lifted here (the fair
+        # share has tests of its own: tests/api/test_fair_share.py, tests/robustness/test_fairness.py).
         web_env = dict(base, SHADEPLAY_TEST_HOOKS="1", SHADEPLAY_PNG_CACHE_BYTES="0", SHADEPLAY_JOBS_DB=str(d / "j.db"),
-                       SHADEPLAY_AUTH="required", SHADEPLAY_TOKENS_FILE=str(d / "tokens.json"))
+                       SHADEPLAY_AUTH="required", SHADEPLAY_TOKENS_FILE=str(d / "tokens.json"),
+                       SHADEPLAY_RENDER_SECONDS_PER_MINUTE="0", SHADEPLAY_MAX_QUEUE_PER_IDENTITY="64")
         tokens = {role: add_token(f"{role}-one", role, web_env) for role in ("student", "admin")}
         replicas = [web_replica(f"web-{i}", d, web_env) for i in range(2)]
         procs += [p for p, _ in replicas]
