@@ -9,7 +9,7 @@ export function meshSection(f) {
   const options = [...primitives.map((p) => [p, p]), ["builtin:teapot", "Utah teapot"],
     ...f.assets.meshes.map((m) => [m.id, `uploaded ${m.id.slice(7, 15)}… (${m.faces} faces)`])];
   const pick = f.select(["mesh"], "Mesh", options, {
-    fallback: kind,
+    current: kind, // scene.mesh is an object: the menu shows its primitive or asset id
     onPick: (v) => f.set(["mesh"], primitives.includes(v) ? f.schema.meshDefaults(v) : { asset: v }, true),
   });
   const parts = [pick];

@@ -111,10 +111,12 @@ export class Widgets {
   }
 
   // A menu of the schema's enum at the path (or the options given).
-  select(path, label, options, { fallback, structural = true, onPick, cls } = {}) {
+  // ``current``: the value shown as chosen, where the path holds more than it (the mesh
+  // object, shown by its primitive or asset id).
+  select(path, label, options, { fallback, structural = true, onPick, cls, current: shown } = {}) {
     const id = `f${uid++}`;
     const opts = options || this.schema.enum(path, this.getScene()) || [];
-    const current = String(this.value(path, fallback) ?? "");
+    const current = String(shown ?? this.value(path, fallback) ?? "");
     const s = el("select", { id, class: cls });
     for (const o of opts) {
       const [value, text] = Array.isArray(o) ? o : [o, o];

@@ -110,3 +110,16 @@ def test_spot_plot_has_ticks_and_a_cutoff_marker(page):
     wait_full(page, "s.lights[0].cutoff_deg === 12.5")
     assert float(page.get_attribute(plot, "data-marker")) == 12.5
     assert float(page.get_attribute(plot, "data-object")) == 0  # the default spot points at the sphere
+
+
+def test_the_mesh_menu_shows_the_mesh_chosen(page):
+    """The menu keeps what was picked once the form is drawn again (it showed "sphere" for every
+    mesh: the mesh is an object, and its text never matched an option)."""
+    menu = '#controls .field[data-loc="mesh"] select'
+    for choice, check in (("torus", "s.mesh.primitive === 'torus'"), ("builtin:teapot", "s.mesh.asset === 'builtin:teapot'"),
+                          ("cube", "s.mesh.primitive === 'cube'")):
+        before = image_digest(page)
+        page.select_option(menu, choice)
+        wait_applied(page, check)
+        assert page.input_value(menu) == choice
+        assert image_digest(page) != before
