@@ -65,7 +65,7 @@ def run_tree(tree: Path, scenes: dict, repeats: int) -> dict[str, float]:
 
 def main() -> None:
     ap = argparse.ArgumentParser()
-    ap.add_argument("--rev", default="dd78bd9", help="the revision to compare with (default: before issue 18's renderer split)")
+    ap.add_argument("--rev", default="dd78bd9", help="the revision to compare with (default: dd78bd9, the renderer before it was split into passes)")
     ap.add_argument("--rounds", type=int, default=4)
     ap.add_argument("--repeats", type=int, default=30)
     ap.add_argument("--smoke", action="store_true", help=SMOKE_HELP)
