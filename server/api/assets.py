@@ -82,7 +82,7 @@ async def list_assets(assets: AssetsDep) -> JSONResponse:
 @router.get("/v1/assets/{asset_id}", operation_id="getAsset", response_model=Asset, responses=errors(404))
 async def asset_meta(asset_id: AssetId, assets: AssetsDep) -> JSONResponse:
     # Another's upload is the 404 of an id never stored (server/assets/library.py: Visible).
-    return JSONResponse(assets.meta(asset_id))
+    return JSONResponse(assets.described(asset_id))
 
 
 @router.delete("/v1/assets/{asset_id}", operation_id="deleteAsset", status_code=204, response_class=Response,

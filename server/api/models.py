@@ -186,6 +186,8 @@ class Asset(Answer):
     id: str = Field(description='"sha256:<64 hex>" (content-addressed) or "builtin:<name>"')
     kind: Literal["mesh", "image", "cubemap"]
     builtin: bool | SkipJsonSchema[None] = absent("true for a built-in asset (left out for uploads)")
+    name: str | SkipJsonSchema[None] = absent("an upload: the file name the caller uploaded it under (a cubemap's +x "
+                                              "face's), or the one it was shared under; left out where none was given")
     bytes: int | SkipJsonSchema[None] = absent("the stored size (uploads)")
     width: int | SkipJsonSchema[None] = absent("image")
     height: int | SkipJsonSchema[None] = absent("image")

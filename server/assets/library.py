@@ -164,6 +164,17 @@ class Visible(Assets):
     def meta(self, asset_id: str) -> dict:
         return self._all.meta(self._visible(asset_id))
 
+    def described(self, asset_id: str) -> dict:
+        """The metadata as GET /v1/assets/{id} answers it: with ``name``, what this caller
+        calls an upload (their file name for it, else the name it was shared under), where
+        there is one.  (Not in meta(): scenes read that, and need no name.)"""
+        meta = self.meta(asset_id)
+        if not asset_id.startswith(builtin.BUILTIN):
+            name = self.store.owners.name_for(asset_id, self.owner)
+            if name is not None:
+                meta = dict(meta, name=name)
+        return meta
+
     def _arrays(self, asset_id: str) -> dict:
         return self._all._arrays(self._visible(asset_id))
 

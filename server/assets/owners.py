@@ -5,7 +5,8 @@ CPU pool's workers, the render processes' bakes).
 One row per (asset, owner): an asset uploaded by two people has two rows.  ``shared``: this
 owner (an instructor) shared it with everyone.  ``released``: this owner deleted it while a
 stored job still needed the asset; the row no longer makes the asset theirs (not listed,
-not visible), it only says why the file is still kept.  Each write is one SQLite
+not visible), it only says why the file is still kept.  ``name``: the file name this owner
+uploaded it under (what the playground lists it by).  Each write is one SQLite
 transaction: a crash leaves it whole or not at all, never half-written.
 """
 
@@ -24,6 +25,7 @@ CREATE TABLE IF NOT EXISTS owners (
     shared INTEGER NOT NULL DEFAULT 0,
     released INTEGER NOT NULL DEFAULT 0,
     since REAL NOT NULL,
+    name TEXT,
     PRIMARY KEY (asset, owner)
 ) WITHOUT ROWID;
 CREATE INDEX IF NOT EXISTS owners_by_owner ON owners (owner, asset);
@@ -49,6 +51,8 @@ class Owners:
             if not self._ready:
                 db.execute("PRAGMA journal_mode=WAL")  # readers never wait for a writer (it persists in the file)
                 db.executescript(SCHEMA)
+                if "name" not in {row[1] for row in db.execute("PRAGMA table_info(owners)")}:
+                    db.execute("ALTER TABLE owners ADD COLUMN name TEXT")  # a table from before names
                 self._ready = True
             db.execute("BEGIN IMMEDIATE")
             try:
@@ -74,13 +78,25 @@ class Owners:
         finally:
             db.close()
 
-    def add(self, asset_id: str, owner: str, shared: bool = False) -> None:
+    def add(self, asset_id: str, owner: str, shared: bool = False, name: str | None = None) -> None:
         """``owner`` owns ``asset_id`` (again: a released row is theirs once more); sharing,
-        once asked for, stays until this owner deletes the asset."""
+        once asked for, stays until this owner deletes the asset; ``name``, when given, is
+        this owner's latest name for it."""
         self._tx(lambda db: db.execute(
-            "INSERT INTO owners (asset, owner, shared, released, since) VALUES (?, ?, ?, 0, ?) "
-            "ON CONFLICT (asset, owner) DO UPDATE SET released = 0, shared = max(shared, excluded.shared)",
-            (asset_id, owner, int(shared), time.time())))
+            "INSERT INTO owners (asset, owner, shared, released, since, name) VALUES (?, ?, ?, 0, ?, ?) "
+            "ON CONFLICT (asset, owner) DO UPDATE SET released = 0, shared = max(shared, excluded.shared), "
+            "name = coalesce(excluded.name, name)",
+            (asset_id, owner, int(shared), time.time(), name)))
+
+    def name_for(self, asset_id: str, owner: str | None) -> str | None:
+        """What ``owner`` calls the asset: their own upload's file name, else the name it was
+        shared under; None (an admin) any owner's; None where nobody gave one."""
+        rows = self._read(
+            "SELECT name FROM owners WHERE asset = ? AND released = 0 AND name IS NOT NULL "
+            "ORDER BY (owner IS ?) DESC, shared DESC, since LIMIT 1", (asset_id, owner))
+        if not rows or (owner is not None and not self.visible(asset_id, owner)):
+            return None
+        return rows[0][0]
 
     def owns(self, asset_id: str, owner: str) -> bool:
         return bool(self._read("SELECT 1 FROM owners WHERE asset = ? AND owner = ? AND released = 0", (asset_id, owner)))

@@ -129,14 +129,15 @@ class AssetStore:
         return self.root / f"{hexpart}.npz"
 
     def put(self, kind: str, arrays: dict[str, np.ndarray], meta: dict[str, Any],
-            max_bytes: int | None = None, owner: str | None = None, shared: bool = False) -> tuple[str, bool]:
+            max_bytes: int | None = None, owner: str | None = None, shared: bool = False,
+            name: str | None = None) -> tuple[str, bool]:
         """Store; returns (id, created).  Storing existing content again changes nothing but
         its owners.  ``max_bytes``: a file that would be larger is not kept (413: the upload's
-        amplification bound, docs/uploads.md).  ``owner`` (with ``shared``) owns it once
-        it is stored (server/assets/owners.py)."""
-        for name, a in arrays.items():  # ingest's checks make this unreachable from input
+        amplification bound, docs/uploads.md).  ``owner`` (with ``shared``, and ``name``: the
+        file name they uploaded it under) owns it once it is stored (server/assets/owners.py)."""
+        for key, a in arrays.items():  # ingest's checks make this unreachable from input
             if a.dtype.kind == "f" and not np.isfinite(a).all():
-                raise ValueError(f"refusing to store non-finite values in {kind} array {name}")
+                raise ValueError(f"refusing to store non-finite values in {kind} array {key}")
         asset_id = content_id(kind, arrays)  # of the arrays themselves: ids never depend on the file format
         path = self._path(asset_id)
         meta = dict(meta, id=asset_id, kind=kind)
@@ -144,7 +145,7 @@ class AssetStore:
         if created:
             self._write(path, arrays, meta, max_bytes)
         if owner is not None:
-            self.owners.add(asset_id, owner, shared)
+            self.owners.add(asset_id, owner, shared, name)
             # A last owner's delete in another process may have removed the file before
             # this owner was recorded (never after: it would have seen this owner).
             if not path.exists():

@@ -52,6 +52,21 @@ def _parse_form(body: bytes, content_type: str, max_bytes: int) -> list[tuple[st
                              "each part with a name and a boundary") from None
 
 
+NAME_CHARS = 120  # an upload's name as listed: its file name, cut to this many characters
+
+
+def display_name(items: list[tuple[str, object]]) -> str | None:
+    """The name an upload is listed under: its file's name (a cubemap's: its +x face's)
+    without folders or control characters, at most NAME_CHARS; None when it has none."""
+    files = dict((k, v) for k, v in items if isinstance(v, tuple))
+    filename = (files.get("file") or files.get("px") or (None, None))[0]
+    if not filename:
+        return None
+    base = str(filename).replace("\\", "/").rsplit("/", 1)[-1]
+    clean = "".join(c for c in base if c.isprintable()).strip()
+    return clean[:NAME_CHARS] or None
+
+
 def decode(items: list[tuple[str, object]], limits: dict) -> tuple[str, dict, dict]:
     """The form's asset: (kind, arrays, metadata), or the 4xx naming what is wrong."""
     files = {k: v for k, v in items if isinstance(v, tuple)}
@@ -126,12 +141,15 @@ def ingest_upload(path: str, content_type: str, limits: dict, root: str, owner: 
     uploaded = len(body)
     del body  # the parts hold what is needed
     shared = shared_field(items, may_share)  # refused before anything is decoded or stored
+    name = display_name(items)
     kind, arrays, meta = decode(items, limits)
     del items
     store = AssetStore(root)
-    asset_id, created = store.put(kind, arrays, meta, max_bytes=stored_limit(uploaded), owner=owner, shared=shared)
-    # Stored content keeps its first upload's report; the answer reports this file's repairs.
-    return created, dict(store.meta(asset_id), **meta)
+    asset_id, created = store.put(kind, arrays, meta, max_bytes=stored_limit(uploaded), owner=owner, shared=shared,
+                                  name=name)
+    # Stored content keeps its first upload's report; the answer reports this file's repairs,
+    # and the name this caller gave it.
+    return created, dict(store.meta(asset_id), **meta, **({"name": name} if name else {}))
 
 
 def store_image(root: str, pixels, as_png: bool, owner: str | None = None) -> tuple[str, bool, dict, bytes | None]:

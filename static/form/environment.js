@@ -1,9 +1,11 @@
 // The form's environment section: a cubemap, the skybox, and the reflection (with GGX,
 // image-based lighting) it gives.
 
+import { assetLabel } from "./widgets.js";
+
 export function environmentSection(f) {
   const env = f.value(["environment"], null);
-  const cubes = [["", "none"], ...f.assets.cubemaps.map((a) => [a.id, a.id])];
+  const cubes = [["", "none"], ...f.assets.cubemaps.map((a) => [a.id, assetLabel(a)])];
   const parts = [f.select(["environment", "cubemap"], "Cubemap", cubes, {
     fallback: env ? env.cubemap : "",
     onPick: (v) => f.set(["environment"], v ? f.schema.defaults("Environment", { cubemap: v }) : undefined, true),

@@ -1,13 +1,15 @@
 // The form's sections for what is drawn and from where: the mesh, the model transform and
 // the camera.  Each takes the form (its widgets, the schema, the assets) and returns a fieldset.
 
+import { assetLabel } from "./widgets.js";
+
 export function meshSection(f) {
   const scene = f.getScene();
   const mesh = scene.mesh || f.schema.defaultScene().mesh;
   const kind = mesh.asset ? mesh.asset : mesh.primitive;
   const primitives = f.schema.primitives();
   const options = [...primitives.map((p) => [p, p]), ["builtin:teapot", "Utah teapot"],
-    ...f.assets.meshes.map((m) => [m.id, `uploaded ${m.id.slice(7, 15)}… (${m.faces} faces)`])];
+    ...f.assets.meshes.map((m) => [m.id, `${assetLabel(m)} (${m.faces} faces)`])];
   const pick = f.select(["mesh"], "Mesh", options, {
     current: kind, // scene.mesh is an object: the menu shows its primitive or asset id
     onPick: (v) => f.set(["mesh"], primitives.includes(v) ? f.schema.meshDefaults(v) : { asset: v }, true),

@@ -1,7 +1,7 @@
 // The form's material section: a preset, the lecture's k_a, k_d, k_s and n (or GGX's
 // parameters), and the maps (diffuse texture, normal map, bump map) with an upload.
 
-import { el } from "./widgets.js";
+import { assetLabel, el } from "./widgets.js";
 
 export function materialSection(f) {
   const lighting = f.value(["lighting"]);
@@ -40,15 +40,25 @@ export function materialSection(f) {
     parts.push(f.slider(["material", "metallic"], "Metallic", { min: 0, max: 1, step: 0.01 }));
     parts.push(f.slider(["material", "reflectance"], "Reflectance", { min: 0, max: 1, step: 0.01 }));
   }
-  const images = [["", "none"], ...f.assets.images.map((a) => [a.id, a.id.startsWith("builtin:") ? a.id : `uploaded ${a.id.slice(7, 15)}…`])];
+  const images = [["", "none"], ...f.assets.images.map((a) => [a.id, assetLabel(a)])];
   parts.push(f.select(["material", "diffuse_map"], "Diffuse texture", images, {
     fallback: f.value(["material", "diffuse_map"], ""),
     onPick: (v) => f.set(["material", "diffuse_map"], v || undefined, true),
   }));
+  // A scene has a normal map or a bump map, not both: picking one takes the other away.
+  const pickMap = (key, value) => {
+    const mat = { ...(f.getScene().material || {}) };
+    if (value === undefined) delete mat[key];
+    else {
+      mat[key] = value;
+      delete mat[key === "normal_map" ? "bump_map" : "normal_map"];
+    }
+    f.set(["material"], mat, true);
+  };
   const nm = f.value(["material", "normal_map"], null);
   parts.push(f.select(["material", "normal_map", "texture"], "Normal map", images, {
     fallback: nm ? nm.texture : "",
-    onPick: (v) => f.set(["material", "normal_map"], v ? f.schema.defaults("NormalMap", { texture: v }) : undefined, true),
+    onPick: (v) => pickMap("normal_map", v ? f.schema.defaults("NormalMap", { texture: v }) : undefined),
   }));
   if (nm) {
     parts.push(f.select(["material", "normal_map", "space"], "Normal map space", null, { structural: false }));
@@ -57,7 +67,7 @@ export function materialSection(f) {
   const bm = f.value(["material", "bump_map"], null);
   parts.push(f.select(["material", "bump_map", "texture"], "Bump (height) map", images, {
     fallback: bm ? bm.texture : "",
-    onPick: (v) => f.set(["material", "bump_map"], v ? f.schema.defaults("BumpMap", { texture: v }) : undefined, true),
+    onPick: (v) => pickMap("bump_map", v ? f.schema.defaults("BumpMap", { texture: v }) : undefined),
   }));
   if (bm) parts.push(f.slider(["material", "bump_map", "strength"], "Bump strength (texels)", { min: 0, max: 32, step: 0.5 }));
   parts.push(f.upload(["material", "upload"], "Upload a texture", ".png,.jpg,.jpeg", "image"));

@@ -164,3 +164,10 @@ export class Widgets {
     return el("fieldset", {}, el("legend", {}, title), ...children);
   }
 }
+
+// What a menu calls an asset: a built-in by its id, an upload by the file name it was
+// uploaded under (GET /v1/assets/{id}'s name), else by the start of its hash.
+export function assetLabel(a) {
+  if (a.builtin || String(a.id).startsWith("builtin:")) return a.id;
+  return a.name || `uploaded ${a.id.slice(7, 15)}…`;
+}

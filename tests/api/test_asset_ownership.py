@@ -15,6 +15,7 @@ from fastapi.testclient import TestClient
 from PIL import Image
 
 from server.app import create_app
+from server.assets.upload import display_name
 from server.config import Settings
 
 ROLES = {"alice": "student", "bob": "student", "ines": "instructor", "root": "admin"}
@@ -199,3 +200,28 @@ def test_with_auth_off_the_local_admin_owns_and_deletes(tmp_path):
         assert c.delete(f"/v1/assets/{asset_id}").status_code == 204
         assert c.get(f"/v1/assets/{asset_id}").status_code == 404
         assert not list((tmp_path / "assets").glob("*.npz"))
+
+
+def test_an_upload_is_listed_under_each_owners_file_name(env):
+    """The name is the caller's: their file name (no folders, no control characters, at most
+    120 characters), else the name an instructor shared it under; never another student's."""
+    c, _, tokens = env
+
+    def send(who, filename, value, **data):
+        return c.post("/v1/assets", files={"file": (filename, png(value), "image/png")}, data=data,
+                      headers=as_(tokens, who))
+
+    first = send("alice", "C:\\Users\\alice\\brick wall.png", 201)
+    assert first.status_code == 201 and first.json()["name"] == "brick wall.png"
+    # (A client percent-encodes control characters in a file name; one that does not has them dropped.)
+    assert display_name([("file", ("a/b\x07c\u202e.png\n", b""))]) == "bc.png"
+    asset = first.json()["id"]
+    again = send("bob", "bob-" + "x" * 200 + ".png", 201)  # the same content, another name
+    assert again.json()["id"] == asset and again.json()["name"] == "bob-" + "x" * 116
+    meta = lambda who: c.get(f"/v1/assets/{asset}", headers=as_(tokens, who)).json()
+    assert meta("alice")["name"] == "brick wall.png" and meta("bob")["name"] == "bob-" + "x" * 116
+    # Shared by an instructor: a third student sees the sharer's name, not a student's.
+    shared = send("ines", "lecture-3 checker.png", 202, shared="true").json()["id"]
+    assert c.get(f"/v1/assets/{shared}", headers=as_(tokens, "bob")).json()["name"] == "lecture-3 checker.png"
+    # A map the service made (a bake) has no file name, and the listing's built-ins none either.
+    assert "name" not in c.get("/v1/assets/builtin:checker", headers=as_(tokens, "bob")).json()

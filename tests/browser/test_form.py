@@ -123,3 +123,76 @@ def test_the_mesh_menu_shows_the_mesh_chosen(page):
         wait_applied(page, check)
         assert page.input_value(menu) == choice
         assert image_digest(page) != before
+
+
+def _scene_value(scene: dict, loc: str):
+    node = scene
+    for part in loc.split("."):
+        if not isinstance(node, (dict, list)):
+            return None
+        node = node[int(part)] if isinstance(node, list) else node.get(part)
+    return node
+
+
+def test_every_menu_shows_what_was_picked(page):
+    """Each menu of the form, with a spot light added (its own menus), picked to another of its
+    options: once the form is drawn again, the menu shows that option and the scene holds it."""
+    page.select_option("#add-light-type", "spot")
+    page.click("#add-light")
+    wait_applied(page, "s.lights.length === 2")
+    # (The add-light menu only chooses what the button adds.)
+    locs = page.eval_on_selector_all("#controls .field[data-loc] select:not(#add-light-type)",
+                                     "els => els.map(e => e.closest('.field').dataset.loc)")
+    assert {"mesh", "shading", "lighting", "lights.0.type", "lights.1.type", "msaa"} <= set(locs), locs
+    checked, refused = [], []
+    for loc in locs:
+        menu = f'#controls .field[data-loc="{loc}"] select:not(#add-light-type)'
+        if page.locator(menu).count() != 1:
+            continue  # an earlier pick removed it (a light's type changes its fields)
+        options = page.eval_on_selector(menu, "e => [...e.options].map(o => o.value)")
+        current = page.input_value(menu)
+        others = [o for o in options if o != current]
+        if not others:
+            continue
+        applied = page.evaluate("() => window.__playground.applied")
+        shown_errors = "() => [...document.querySelectorAll('#controls .field-error')].map(e => e.textContent).join('|')"
+        before = page.evaluate(shown_errors)
+        page.select_option(menu, others[-1])
+        # Rendered, or refused with a reason shown.
+        page.wait_for_function(f"() => window.__playground.applied > {applied} || "
+                               f"(({shown_errors})() !== {json.dumps(before)} && ({shown_errors})().replaceAll('|', ''))")
+        errors_now = page.evaluate(shown_errors)
+        assert page.input_value(menu) == others[-1], loc
+        if page.evaluate(f"() => window.__playground.applied === {applied}"):
+            refused.append((loc, errors_now))
+        else:
+            _check_scene_holds(page, loc, others[-1])
+            checked.append(loc)
+        # Back to what it was, so that each menu is tried on the starting scene (a texture
+        # then gouraud would be refused: textures are sampled per fragment).
+        if loc != "material.preset" and page.locator(menu).count() == 1:
+            applied = page.evaluate("() => window.__playground.applied")
+            page.select_option(menu, current)
+            page.wait_for_function(f"() => window.__playground.applied > {applied}")
+    assert len(checked) >= 12 and not refused, (checked, refused)
+
+
+def _check_scene_holds(page, loc: str, picked: str) -> None:
+    scene = applied_scene(page)
+    if loc == "material.preset":  # a preset is written out as its values
+        preset = next(m for m in page.evaluate("async () => (await (await fetch('/v1/materials')).json()).materials") if m["name"] == picked)
+        assert scene["material"]["shininess"] == preset["shininess"], scene["material"]
+    else:
+        value = _scene_value(scene, loc)
+        shown = value.get("primitive", value.get("asset")) if isinstance(value, dict) else value
+        assert str(shown if shown is not None else "") == picked, (loc, value)
+
+
+def test_an_uploaded_mesh_is_listed_under_its_file_name(page, tmp_path):
+    obj = tmp_path / "my-tetrahedron.obj"
+    obj.write_text("v 0 0 0\nv 1 0 0\nv 0 1 0\nv 0 0 1\nf 1 3 2\nf 1 2 4\nf 1 4 3\nf 2 3 4\n")
+    field(page, "mesh.asset").locator("input[type=file]").set_input_files(str(obj))
+    wait_applied(page, "s.mesh.asset && s.mesh.asset.startsWith('sha256:')")
+    menu = '#controls .field[data-loc="mesh"] select'
+    assert page.input_value(menu).startswith("sha256:")
+    assert page.locator(f"{menu} option:checked").inner_text() == "my-tetrahedron.obj (4 faces)"
