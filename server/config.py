@@ -73,7 +73,7 @@ class Settings(BaseSettings):
     redis_url: str | None = Field(None, pattern=r"^$|^(redis|rediss|unix)://")
     redis_password_file: str | None = None
 
-    # Memory of each render process, MiB, enforced by the kernel (RLIMIT_AS set in the
+    # Memory of each render process, MiB, enforced by the kernel (RLIMIT_DATA set in the
     # spawned process) and by a watchdog on its RSS.  None: derived from the machine's
     # memory (or its cgroup's) and the number of render processes: render_memory_default_mb().
     render_memory_mb: int | None = Field(None, ge=256)
