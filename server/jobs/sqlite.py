@@ -68,8 +68,12 @@ CREATE TABLE IF NOT EXISTS jobs (
     owner TEXT,                  -- the store that runs it (status running)
     identity TEXT,               -- whose job: the name of the identity that created it
     finished REAL,               -- when it ended (done or failed): retention counts from here
-    started REAL                 -- when it was last claimed: whose turn is next (claim_next)
-)
+    started REAL                 -- when it was last claimed
+);
+CREATE TABLE IF NOT EXISTS turns (  -- when each identity's last job was claimed: whose turn is next
+    identity TEXT PRIMARY KEY,      -- '' for the jobs of no identity
+    last REAL NOT NULL
+) WITHOUT ROWID
 """
 # Columns a file from an older service lacks, added when it is opened.  A job from before
 # identities has none: only an admin reads it.
@@ -96,14 +100,13 @@ class JobStore:
         # table): purged jobs' pages can then go back to the file system (reclaim()).
         self._db.execute("PRAGMA auto_vacuum = INCREMENTAL")
         self._db.execute("PRAGMA journal_mode=WAL")
-        self._db.execute(SCHEMA)
+        self._db.executescript(SCHEMA)
         columns = {row[1] for row in self._db.execute("PRAGMA table_info(jobs)")}
         for name, decl in MIGRATIONS.items():
             if name not in columns:
                 self._db.execute(f"ALTER TABLE jobs ADD COLUMN {decl}")
-        # claim_next's turn (each identity's last claim) and the queued jobs, by index.
-        self._db.execute("CREATE INDEX IF NOT EXISTS jobs_identity_started ON jobs (identity, started)")
-        self._db.execute("CREATE INDEX IF NOT EXISTS jobs_status_created ON jobs (status, created)")
+        # The queued jobs of each identity in order, by index (claim_next).
+        self._db.execute("CREATE INDEX IF NOT EXISTS jobs_queue ON jobs (status, identity, created)")
         self._lock = threading.Lock()
         # This store's owner token, and the lock that says it is alive.
         self._owners = path.with_name(path.name + ".owners")
@@ -160,18 +163,33 @@ class JobStore:
         return out
 
     def claim_next(self) -> tuple[str, dict, str | None] | None:
-        """The next queued job, now running and owned by this store: atomic across processes.
-        Identities take turns: the oldest job of the identity whose last job was claimed
-        longest ago (one never served first), so that one student's backlog of grades does
-        not hold back another's.  (id, request, identity)."""
-        rows = self._exec(
-            "UPDATE jobs SET status = 'running', done = 0, attempts = attempts + 1, owner = ?, started = ? "
-            "WHERE id = (SELECT q.id FROM jobs AS q WHERE q.status = 'queued' ORDER BY "
-            "(SELECT MAX(s.started) FROM jobs AS s WHERE s.identity IS q.identity) NULLS FIRST, "
-            "q.created, q.id LIMIT 1) "
-            "AND status = 'queued' RETURNING id, request, identity",
-            (self.owner, self.clock()),
-        )
+        """The next queued job, now running and owned by this store: atomic across processes
+        (one write transaction).  Identities take turns: the oldest job of the identity whose
+        last job was claimed longest ago (one never served first; table ``turns``), so that
+        one student's backlog of grades does not hold back another's.  (id, request, identity)."""
+        now = self.clock()
+        with self._lock:
+            self._db.execute("BEGIN IMMEDIATE")
+            try:
+                # Whose turn: among the identities with a queued job (by the index), the one
+                # served longest ago; then that identity's oldest job.
+                turn = self._db.execute(
+                    "SELECT q.who FROM (SELECT identity AS who, MIN(created) AS first FROM jobs "
+                    "WHERE status = 'queued' GROUP BY identity) AS q "
+                    "LEFT JOIN turns AS t ON t.identity = coalesce(q.who, '') "
+                    "ORDER BY t.last NULLS FIRST, q.first LIMIT 1").fetchall()
+                rows = [] if not turn else self._db.execute(
+                    "UPDATE jobs SET status = 'running', done = 0, attempts = attempts + 1, owner = ?, started = ? "
+                    "WHERE id = (SELECT id FROM jobs WHERE status = 'queued' AND identity IS ? ORDER BY created, id LIMIT 1) "
+                    "RETURNING id, request, identity",
+                    (self.owner, now, turn[0][0])).fetchall()
+                if rows:
+                    self._db.execute("INSERT INTO turns (identity, last) VALUES (coalesce(?, ''), ?) "
+                                     "ON CONFLICT (identity) DO UPDATE SET last = excluded.last", (rows[0][2], now))
+                self._db.execute("COMMIT")
+            except BaseException:
+                self._db.execute("ROLLBACK")
+                raise
         if not rows:
             return None
         return rows[0][0], json.loads(rows[0][1]), rows[0][2]
@@ -205,6 +223,8 @@ class JobStore:
             purged = self._db.execute(
                 "DELETE FROM jobs WHERE status IN ('done', 'failed') AND COALESCE(finished, created) <= ?",
                 (self.clock() - ttl_s,)).rowcount
+            # An identity's last turn is kept as long as its jobs are (it names the identity).
+            self._db.execute("DELETE FROM turns WHERE last <= ?", (self.clock() - ttl_s,))
         if purged:
             self.reclaim()
         return purged

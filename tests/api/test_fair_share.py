@@ -145,3 +145,23 @@ def test_async_grades_are_claimed_in_turn_between_identities(tmp_path):
         assert claimed[2] == {**{j: "alice" for j in a}, **{j: "bob" for j in b}, c: "carol"}[claimed[0]]
     # Oldest first among those never served, then whoever was served longest ago.
     assert order == [a[0], b[0], c, a[1], b[1], a[2]]
+    # The turns name identities: they go with the retention of jobs (here a TTL of 0 s).
+    assert store._exec("SELECT COUNT(*) FROM turns")[0][0] == 3
+    store.purge(0)
+    assert store._exec("SELECT COUNT(*) FROM turns")[0][0] == 0
+
+
+def test_callers_without_a_token_are_one_anonymous_identity_with_its_own_budget(tmp_path):
+    """SHADEPLAY_AUTH=optional: every caller without a token is the one anonymous student,
+    with one budget between them; a student with a token is not held to it."""
+    app = create_app(Settings(auth="optional", workers=1, test_hooks=True, render_seconds_per_minute=1.0,
+                              asset_dir=str(tmp_path / "assets"), jobs_db=str(tmp_path / "jobs.sqlite3")))
+    bob = {"Authorization": f"Bearer {app.state.tokens.add('bob', 'student')}"}
+    with TestClient(app) as client:
+        slow = {"X-Shadeplay-Test-Sleep-S": "1.2"}
+        assert client.post("/v1/render", json=_scene(1), headers=slow).status_code == 200
+        assert set(_share(client)) == {"anonymous"}
+        # Any caller without a token (nothing tells them apart): the same budget, spent.
+        r = client.post("/v1/render", json=_scene(2))
+        assert r.status_code == 429 and r.json()["type"] == "rate_limited", r.text
+        assert client.post("/v1/render", json=_scene(3), headers=bob).status_code == 200

@@ -23,13 +23,17 @@ JOBS = 2000  # enough claims that the losers of the first lock get back in (SQLi
 
 def _claimer(db: str, out: str) -> subprocess.Popen:
     code = textwrap.dedent(f"""
-        import json, sys
+        import json, sys, time
         from server.jobs import JobStore
         store, got = JobStore({db!r}), []
         print("ready", flush=True)
         sys.stdin.read(1)  # the start line: every claimer is ready before any claims
         while (job := store.claim_next()) is not None:
             got.append(job[0])
+            # A runner runs its job before it claims again: without a pause, one claimer took
+            # the write lock back at once, every time, and the others (asleep in SQLite's
+            # busy backoff) never got in, 1 run in 8 (the test then saw no race).
+            time.sleep(0.0005)
         open({out!r}, "w").write(json.dumps(got))
     """)
     return subprocess.Popen([sys.executable, "-c", code], cwd=ROOT, stdin=subprocess.PIPE, stdout=subprocess.PIPE)
