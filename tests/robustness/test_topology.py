@@ -264,8 +264,13 @@ def test_topology_survives_a_killed_replica_and_worker(topology):
             START_S, "a slow render in flight on the victim and a worker grading", poll=0.05)
         killed_at, killed_wall = time.monotonic(), time.time()
         os.kill(victim.pid, signal.SIGKILL)
+        kill_sent = time.monotonic()
         os.kill(worker.pid, signal.SIGKILL)
-        in_flight_at_kill = {c.rid for c in load.in_flight()}
+        # In flight at the kill: sent before it and not answered before it.  Not "unanswered
+        # now": a request the kill cut short is answered (nginx's 502) within milliseconds,
+        # and was once answered before this line ran.
+        with load.lock:
+            in_flight_at_kill = {c.rid for c in load.calls if c.t0 <= kill_sent and not c.t1 < killed_at}
         victim.process.wait(10)
         worker.process.wait(10)
         # Load goes on past nginx's fail_timeout (so the dead replica is tried again) and past
