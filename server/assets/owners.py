@@ -91,12 +91,12 @@ class Owners:
     def name_for(self, asset_id: str, owner: str | None) -> str | None:
         """What ``owner`` calls the asset: their own upload's file name, else the name it was
         shared under; None (an admin) any owner's; None where nobody gave one."""
+        # Only the caller's own row or a sharing owner's: never another student's file name.
         rows = self._read(
             "SELECT name FROM owners WHERE asset = ? AND released = 0 AND name IS NOT NULL "
-            "ORDER BY (owner IS ?) DESC, shared DESC, since LIMIT 1", (asset_id, owner))
-        if not rows or (owner is not None and not self.visible(asset_id, owner)):
-            return None
-        return rows[0][0]
+            "AND (? IS NULL OR owner = ? OR shared = 1) ORDER BY (owner IS ?) DESC, shared DESC, since LIMIT 1",
+            (asset_id, owner, owner, owner))
+        return rows[0][0] if rows else None
 
     def owns(self, asset_id: str, owner: str) -> bool:
         return bool(self._read("SELECT 1 FROM owners WHERE asset = ? AND owner = ? AND released = 0", (asset_id, owner)))

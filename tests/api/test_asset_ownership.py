@@ -15,6 +15,7 @@ from fastapi.testclient import TestClient
 from PIL import Image
 
 from server.app import create_app
+from server.assets.owners import Owners
 from server.assets.upload import display_name
 from server.config import Settings
 
@@ -225,3 +226,14 @@ def test_an_upload_is_listed_under_each_owners_file_name(env):
     assert c.get(f"/v1/assets/{shared}", headers=as_(tokens, "bob")).json()["name"] == "lecture-3 checker.png"
     # A map the service made (a bake) has no file name, and the listing's built-ins none either.
     assert "name" not in c.get("/v1/assets/builtin:checker", headers=as_(tokens, "bob")).json()
+
+
+def test_a_shared_asset_without_a_name_does_not_show_a_students(tmp_path):
+    """Shared by an instructor whose row has no name (a name of control characters only):
+    another student sees no name rather than the one a student gave it."""
+    owners = Owners(tmp_path)
+    owners.add("sha256:" + "1" * 64, "alice", name="alice's secret.png")
+    owners.add("sha256:" + "1" * 64, "ines", shared=True, name=None)
+    assert owners.name_for("sha256:" + "1" * 64, "bob") is None
+    assert owners.name_for("sha256:" + "1" * 64, "alice") == "alice's secret.png"
+    assert owners.name_for("sha256:" + "1" * 64, None) == "alice's secret.png"  # an admin
