@@ -55,43 +55,36 @@ class Jobs:
         self.fair.put(worker)
 
 
-def test_turns_are_weighted_by_the_time_jobs_take_not_only_their_estimate():
-    """a's jobs are estimated as b's but take ten times as long: b gets about ten turns to a's one."""
+def _one_process_order(a_estimate: float, a_takes: float) -> list[str]:
+    """Who gets each of 25 turns of one process: a queues 4 jobs (estimated ``a_estimate``,
+    each taking ``a_takes`` s), b 30 of 0.1 s (estimated and taken); every job short, so
+    that only the turns are tested."""
     async def main():
         fair = FairShare(2, short_s=100.0)
         jobs = Jobs(fair)
         for _ in range(4):
-            jobs.submit("a", 0.1)
+            jobs.submit("a", a_estimate)
         for _ in range(30):
             jobs.submit("b", 0.1)
         await settle()
         fair.put("p0")
         await settle()
         for i in range(25):
-            jobs.finish(i, seconds=1.0 if jobs.granted[i][0] == "a" else 0.1)
+            jobs.finish(i, seconds=a_takes if jobs.granted[i][0] == "a" else 0.1)
             await settle()
         return [who for who, _, _ in jobs.granted]
-    order = run(main())
+    return run(main())
+
+
+def test_turns_are_weighted_by_the_time_jobs_take_not_only_their_estimate():
+    """a's jobs are estimated as b's but take ten times as long: b gets about ten turns to a's one."""
+    order = _one_process_order(0.1, 1.0)
     assert order.count("a") == 3, order
 
 
 def test_turns_are_weighted_by_cost():
     """One process; A's jobs cost ten times B's: B gets about ten turns for each of A's."""
-    async def main():
-        fair = FairShare(2, short_s=100.0)  # every job short: only the turns are tested
-        jobs = Jobs(fair)
-        for _ in range(4):
-            jobs.submit("a", 1.0)
-        for _ in range(30):
-            jobs.submit("b", 0.1)
-        await settle()
-        fair.put("p0")
-        await settle()
-        for i in range(25):
-            jobs.finish(i)
-            await settle()
-        return [who for who, _, _ in jobs.granted]
-    order = run(main())
+    order = _one_process_order(1.0, 1.0)
     assert order.count("a") == 3, order  # a's three turns cost 3 s; b's 22 cost 2.2 s
     assert order[:2] == ["a", "b"] and abs(order[:26].count("b") - 10 * order[:26].count("a")) <= 10, order
 
