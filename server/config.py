@@ -103,6 +103,10 @@ class Settings(BaseSettings):
 
     # Recent PNGs kept in memory, keyed by ETag; 0 turns the cache off.
     png_cache_bytes: int = Field(64 * MiB, ge=0)
+    # A grade's reference scenes rendered through that cache (keyed by the reference's
+    # ETag), so that a class's submissions render each reference once, not once each.
+    # Off: every pair renders its reference again (the scores are the same either way).
+    grade_reference_cache: bool = True
 
     # Logs: "json" (one object a line, with the request id) or "text".
     log_format: str = Field("json", pattern="^(json|text)$")

@@ -61,8 +61,11 @@ class Render(Job):
 class GradePair(Job):
     """A reference and a submission rendered (or the reference image loaded) and compared
     on one render process: the JSON entry of one graded scene (server/render/grading.py).
-    ``reference``: ``{"scene": Scene}`` or ``{"image": asset id}``; ``submission`` None:
-    the same scene as the reference.  Also /v1/compare's job (metric "flip", threshold 0)."""
+    ``reference``: ``{"scene": Scene}``, ``{"image": asset id}`` or ``{"png": bytes}`` (the
+    reference already rendered, from the web process's PNG cache: only decoded here);
+    ``submission`` None: the same scene as the reference.  ``images``: the entry carries
+    both images as PNG data URLs (the reference's only when it did not come as a PNG: the
+    web process has those bytes).  Also /v1/compare's job (metric "flip", threshold 0)."""
 
     reference: dict
     submission: Scene | None
@@ -70,6 +73,7 @@ class GradePair(Job):
     threshold: float
     tolerance: int
     debug: dict | None = None  # test-only: {"crash": True} kills the process grading it
+    images: bool = False
 
     def scenes(self) -> tuple[Scene, ...]:
         return tuple(s for s in (self.reference.get("scene"), self.submission) if s is not None)

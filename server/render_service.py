@@ -76,6 +76,12 @@ class RenderService:
         self.cache.put(etag, out.png, out.meta)
         return Rendered(out.png, etag, out.meta, timings, False, media_type)
 
+    async def reference_png(self, scene: Scene) -> bytes:
+        """A grade's reference scene as its PNG, through the PNG cache (keyed by its ETag):
+        a class's submissions over the same scenes render each reference once, while the
+        cache holds it (server/quality/grading.py: grade)."""
+        return (await self.render(scene)).png
+
     async def grade_pair(self, pair: dict) -> dict:
         """One reference/submission pair rendered and compared on a render process."""
         return await self.pool.grade_pair(pair)

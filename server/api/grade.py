@@ -40,8 +40,8 @@ def crash_hook(request: Request, settings) -> dict | None:
     openapi_extra=json_body(GradeRequest),
     response_model=GradeResult,
     responses={
-        200: {"description": "the grade: per scene its scores, heatmap and pass or fail "
-                                                   "(a scene that could not be graded carries its error)"},
+        200: {"description": "the grade: per scene its scores, heatmap, pass or fail and points (and its renders "
+                             "with include_images); a scene that could not be graded carries its error"},
         202: {"model": JobQueued, "description": 'with "async": true, the job to poll at GET /v1/jobs/{id}',
               "links": {"getJob": {"operationId": "getJob", "parameters": {"job_id": "$response.body#/job"}}}},
         **errors(*BODY, *RENDERS, 429, 507),  # 502: no scene could be graded; 429: too many jobs; 507: no room

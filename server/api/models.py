@@ -230,11 +230,20 @@ class Scores(Answer):
     worst_pixel: Pair = Field(description="[row, column] of the largest difference")
 
 
+class GradeImages(Answer):
+    """A graded scene's two renders (with "include_images": true)."""
+
+    submission: str = Field(description="the submission's render, a data:image/png;base64 URL (8 bits)")
+    reference: str = Field(description="the reference's render (or uploaded image), a data:image/png;base64 URL; "
+                                       "for a submission equal to its reference, the same image")
+
+
 class GradedScene(Answer):
     """One scene's grade: its scores and heatmap, or the error that stopped it; or, when the
     service failed on it (its render process died on every retry), no grade at all."""
 
     index: int
+    name: str = Field(description="its rubric entry's name, or \"scene <index>\" without a rubric")
     status: Literal["graded", "infrastructure_error"] = Field(
         description="graded (passed or failed, the scene's own error included), or infrastructure_error: "
                     "the service failed on it, which is no verdict on the scene (grade again)")
@@ -250,18 +259,36 @@ class GradedScene(Answer):
     worst_pixel: Pair | SkipJsonSchema[None] = absent("[row, column] of the largest difference")
     heatmap: str | SkipJsonSchema[None] = absent("the ꟻLIP error map, a data:image/png;base64 URL")
     error: ErrorDetail | SkipJsonSchema[None] = absent("what stopped this scene (the others are still graded)")
+    images: GradeImages | SkipJsonSchema[None] = absent(
+        'with "include_images": true, where both images exist (not for a scene whose reference or submission '
+        "could not be rendered, nor one not graded)")
+    metric: Metric = Field(description="the metric that decided this scene: its rubric entry's, else the request's")
+    threshold: float = Field(description="this scene's threshold: full credit at or past it")
+    max_points: float = Field(description="the scene's points: its rubric entry's, 1 without a rubric")
+    credit: float | None = Field(
+        description="0 to 1: 1 when it passed; with the rubric's zero_credit, linear from 1 at the threshold to 0 at "
+                    "zero_credit, (zero_credit − value) / (zero_credit − threshold) clipped; else 0 when it failed. "
+                    "Null when not graded (infrastructure_error)")
+    points: float | None = Field(description="points earned: max_points × credit, rounded to 6 decimals; 0 for a "
+                                             "scene whose error stopped it; null when not graded")
 
 
 class GradeResult(Answer):
-    metric: Metric
-    threshold: float
+    metric: Metric = Field(description="the request's metric (each scene says its own)")
+    threshold: float = Field(description="the request's threshold (each scene says its own)")
     tolerance: int
-    score: float = Field(description="the share of the graded scenes that passed, 0 to 1 (a scene the service "
-                                     "failed on counts neither way)")
+    score: float = Field(description="points / max_points, 0 to 1, over the graded scenes (a scene the service "
+                                     "failed on counts neither way); without a rubric, the share of the graded "
+                                     "scenes that passed.  When every graded scene is worth 0 points, their mean credit")
     passed: bool | None = Field(description="true: every scene passed; false: a graded scene failed; null: none "
                                             "failed but some could not be graded")
     graded: int = Field(description="scenes graded (status graded)")
     not_graded: int = Field(description="scenes the service failed on (status infrastructure_error)")
+    points: float = Field(description="points earned over the graded scenes (without a rubric: scenes passed)")
+    max_points: float = Field(description="the graded scenes' points together (without a rubric: scenes graded); "
+                                          "a scene not graded is left out, never counted as 0")
+    gradable: bool = Field(description="false when a scene could not be graded (infrastructure_error): this is no "
+                                       "grade to record, but the service's failure; grade again")
     scenes: list[GradedScene]
 
 

@@ -42,7 +42,7 @@ from pydantic_core import PydanticCustomError
 from server.config import Settings
 from server.errors import ShadeplayError, invalid, is_int
 from server.quality.grading import DEFAULT_THRESHOLDS, MAX_SCENES
-from server.quality.metrics import Metric
+from server.quality.metrics import LOWER_IS_BETTER, Metric
 from server.quality.tradeoff import (
     KNOBS,
     MAX_PIXELS,
@@ -92,7 +92,9 @@ def _rejection(exc: ValidationError, model: type[Body]) -> ShadeplayError:
     for e in exc.errors(include_url=False, include_context=False, include_input=False):
         loc, msg = list(e["loc"]), e["msg"].removeprefix("Value error, ")
         if e["type"] == "extra_forbidden":
-            known = KNOBS if loc[:1] == ["knobs"] and len(loc) == 2 else [f.alias or n for n, f in model.model_fields.items()]
+            known = (KNOBS if loc[:1] == ["knobs"] and len(loc) == 2
+                     else list(RubricEntry.model_fields) if loc[:1] == ["rubric"] and len(loc) == 3
+                     else [f.alias or n for n, f in model.model_fields.items()])
             msg = f"unknown field; the fields are {', '.join(sorted(known))}"
         elif e["type"] == "missing":
             msg = "required"
@@ -162,6 +164,35 @@ class ReferenceImages(Body):
     images: list[str] = Field(description="one uploaded image asset's id per scene, in order")
 
 
+MAX_POINTS_PER_SCENE = 1e6
+
+
+def scene_points(value: Any) -> float:
+    """A scene's points: a finite number from 0 to 1e6 (any more is no grade book's)."""
+    number = finite_number(value)
+    if not 0 <= number <= MAX_POINTS_PER_SCENE:
+        raise PydanticCustomError("points_range", f"points are a number from 0 to {MAX_POINTS_PER_SCENE:.0f}")
+    return number
+
+
+Points = Annotated[float, PlainValidator(scene_points, json_schema_input_type=float),
+                   WithJsonSchema({"type": "number", "minimum": 0, "maximum": MAX_POINTS_PER_SCENE})]
+
+
+class RubricEntry(Body):
+    """One scene's place in the grade: its name and points, and what passing it means."""
+
+    name: str = absent('shown with its grade; default "scene <index>"', min_length=1, max_length=200)
+    points: Points = Field(1.0, description="the scene's points: earned in full when it passes")
+    metric: Metric = absent("the metric that decides this scene; default: the request's")
+    threshold: FiniteNumber = absent(
+        "full credit at or past this; default: the request's threshold when this scene's metric is the "
+        "request's, else that metric's default")
+    zero_credit: FiniteNumber = absent(
+        "partial credit: none at or past this value, linear between it and the threshold; on the failing side "
+        "of the threshold (above it for flip and max_abs, below it for psnr and ssim); left out: no partial credit")
+
+
 class GradeRequest(Body):
     """A submission graded against a reference over the instructor's scenes (docs/autograding.md)."""
 
@@ -179,6 +210,13 @@ class GradeRequest(Body):
         "flip 0.01, psnr 50, max_abs 4, ssim 0.995")
     tolerance: Tolerance = 2
     async_: Annotated[bool, Field(strict=True)] = Field(False, alias="async", description="answer 202 with a job to poll instead of waiting")
+    rubric: list[RubricEntry] = absent(
+        "one entry per scene, in order: its name, points, metric, threshold and partial credit; left out: each "
+        "scene 1 point, graded on the request's metric and threshold, no partial credit")
+    # Left out of the schema's defaults (as the rubric): a generated client sends it only when set.
+    include_images: Annotated[bool, Field(strict=True)] = absent(
+        "true: each graded scene's answer carries images, the submission's and the reference's renders as PNG "
+        "data URLs; default false")
 
     @field_validator("scenes")
     @classmethod
@@ -203,11 +241,55 @@ class GradeRequest(Body):
                 raise invalid(["reference", "images", i], "an uploaded image asset's id (a string)")
         return self
 
+    @model_validator(mode="after")
+    def _one_rubric_entry_per_scene(self) -> GradeRequest:
+        if self.rubric is None:
+            return self
+        if len(self.rubric) != len(self.scenes):
+            n, m = len(self.rubric), len(self.scenes)
+            raise invalid(["rubric"], f"one rubric entry per scene: {n} entr{'y' if n == 1 else 'ies'} for "
+                                      f"{m} scene{'s' * (m != 1)}")
+        for i, entry in enumerate(self._rubric()):
+            zero = entry.get("zero_credit")
+            if zero is None:
+                continue
+            above = LOWER_IS_BETTER[entry["metric"]]  # the failing side: above for flip and max_abs
+            if (zero <= entry["threshold"]) if above else (zero >= entry["threshold"]):
+                side = "above" if above else "below"
+                raise invalid(["rubric", i, "zero_credit"],
+                              f"zero_credit is where {entry['metric']} earns no credit, so it lies {side} the threshold "
+                              f"{entry['threshold']:g} ({entry['metric']} passes at or {'below' if above else 'above'} "
+                              f"it); got {zero:g}")
+        return self
+
+    def _threshold(self) -> float:
+        return float(DEFAULT_THRESHOLDS[self.metric]) if self.threshold is None else self.threshold
+
+    def _rubric(self) -> list[dict]:
+        """The rubric with its defaults filled in: a scene's threshold is the request's when
+        its metric is the request's (else that metric's default)."""
+        out = []
+        for i, e in enumerate(self.rubric or ()):
+            metric = e.metric or self.metric
+            threshold = e.threshold if e.threshold is not None else (
+                self._threshold() if metric == self.metric else float(DEFAULT_THRESHOLDS[metric]))
+            entry = {"name": e.name or f"scene {i}", "points": e.points, "metric": metric, "threshold": threshold}
+            if e.zero_credit is not None:  # left out, not null: the job backends parse this dict again
+                entry["zero_credit"] = e.zero_credit
+            out.append(entry)
+        return out
+
     def request(self) -> dict:
-        """What grade(), admission and the job backends take: the threshold filled in by the metric."""
-        threshold = float(DEFAULT_THRESHOLDS[self.metric]) if self.threshold is None else self.threshold
-        return {"submission": self.submission, "reference": self.reference, "scenes": self.scenes, "metric": self.metric,
-                "threshold": threshold, "tolerance": self.tolerance, "async": self.async_}
+        """What grade(), admission and the job backends take: the threshold filled in by the
+        metric, the rubric by its defaults.  A request without the new fields (rubric,
+        include_images) gives the dict it always did."""
+        req = {"submission": self.submission, "reference": self.reference, "scenes": self.scenes, "metric": self.metric,
+               "threshold": self._threshold(), "tolerance": self.tolerance, "async": self.async_}
+        if self.rubric is not None:
+            req["rubric"] = self._rubric()
+        if self.include_images:
+            req["include_images"] = True
+        return req
 
 
 # --- the trade-off -------------------------------------------------------------------

@@ -1,19 +1,22 @@
-"""Grading's render side: one pair's images rendered (or the reference image loaded) and
-compared where the renderer is, so that the metrics neither run on the web process's
-event loop nor wait for one another across processes.  The web side
-(server/quality/grading.py: grade) builds the pairs and assembles the grade.
+"""Grading's render side: one pair's images rendered (or the reference image loaded, or
+decoded from the PNG the web process's cache holds) and compared where the renderer is,
+so that the metrics neither run on the web process's event loop nor wait for one another
+across processes.  The web side (server/quality/grading.py: grade) builds the pairs and
+assembles the grade.
 """
 
 from __future__ import annotations
 
 import asyncio
+from functools import partial
 from typing import Any, Awaitable, Callable
 
 import numpy as np
 
-from server.encode import decode_png
+from server.encode import decode_png, encode_png
 from server.errors import ShadeplayError
 from server.protocol import GradePair
+from server.quality.grading import png_data_url
 from server.quality.metrics import compare, identical, passes, reason
 from server.scene.schema import Scene
 
@@ -34,21 +37,45 @@ def evaluate_pair(reference: Callable[[], np.ndarray], submission: Callable[[], 
         sub = ref if submission is None else submission()
     except ShadeplayError as exc:
         return {"passed": False, "error": exc.to_dict(), "reason": exc.message}
+    images = {"images": pair_images(ref, sub, pair)} if pair.images else {}
     if ref.shape != sub.shape:
         msg = f"the reference image is {ref.shape[1]}×{ref.shape[0]}, the render {sub.shape[1]}×{sub.shape[0]}"
-        return {"passed": False, "error": {"type": "size_mismatch", "message": msg}, "reason": msg}
+        return {"passed": False, "error": {"type": "size_mismatch", "message": msg}, "reason": msg, **images}
     c = identical(ref.shape) if sub is ref or np.array_equal(ref, sub) else compare(ref, sub, tolerance)
     ok = passes(metric, getattr(c, metric), threshold)
-    return {"passed": ok, **c.scores(), "heatmap": c.heatmap_data_url(),
+    return {"passed": ok, **c.scores(), "heatmap": c.heatmap_data_url(), **images,
             "reason": None if ok else reason(metric, c, threshold, tolerance)}
 
 
+def pair_images(ref: np.ndarray, sub: np.ndarray, pair: GradePair) -> dict:
+    """The pair's two images as PNG data URLs, encoded here, where the pixels are.  A
+    reference that came as PNG bytes (the web process's cache) is left out: the web process
+    has those bytes and fills it in (grade()), so they do not cross the pipe twice; the
+    submission too when it is the reference's scene (the same image)."""
+    out = {}
+    if "png" not in pair.reference:
+        out["reference"] = png_data_url(encode_png(np.ascontiguousarray(ref)))
+    if pair.submission is not None:
+        out["submission"] = png_data_url(encode_png(np.ascontiguousarray(sub)))
+    elif "reference" in out:
+        out["submission"] = out["reference"]
+    return out
+
+
 def grade_pair(render_pixels: Callable[[Scene], np.ndarray], assets, pair: GradePair) -> dict:
-    """A render process's pair: rendered to pixels and compared here."""
+    """A render process's pair: rendered to pixels and compared here.  A reference sent as
+    PNG bytes (8 bits, the encoder's lossless round trip of a render's pixels) decodes to
+    the very pixels its render gives, so a cached reference grades bit for bit as one
+    rendered here."""
     ref = pair.reference
-    reference = (lambda: assets.image(ref["image"])) if "image" in ref else (lambda: render_pixels(ref["scene"]))
+    if "image" in ref:
+        reference = partial(assets.image, ref["image"])
+    elif "png" in ref:
+        reference = partial(decode_png, ref["png"])
+    else:
+        reference = partial(render_pixels, ref["scene"])
     sub = pair.submission
-    return evaluate_pair(reference, None if sub is None else (lambda: render_pixels(sub)), pair)
+    return evaluate_pair(reference, None if sub is None else partial(render_pixels, sub), pair)
 
 
 class PngPairs:

@@ -18,7 +18,7 @@ G = {"submission": {}, "reference": {}}
 REFUSED = [
     # (model, body, loc, words the message has)
     (R.GradeRequest, {"reference": {}}, ["submission"], "required"),
-    (R.GradeRequest, {**G, "extra": 1}, ["extra"], "unknown field; the fields are async, metric, reference"),
+    (R.GradeRequest, {**G, "extra": 1}, ["extra"], "unknown field; the fields are async, include_images, metric, reference"),
     (R.GradeRequest, {**G, "submission": []}, ["submission"], "an object of scene fields"),
     (R.GradeRequest, {**G, "reference": "phong"}, ["reference"], "an object of scene fields"),
     (R.GradeRequest, {**G, "scenes": []}, ["scenes"], "at least 1 item"),

@@ -57,8 +57,8 @@ def test_repeated_pairs_are_graded_once_and_answered_alike():
     scenes = [{"width": 8, "height": 8}] * 4
     out = run({"submission": {"lighting": "phong"}, "reference": {"lighting": "blinn_phong"}, "scenes": scenes}, render)
     assert sorted(render.calls) == ["blinn_phong", "phong"]
-    first = {k: v for k, v in out["scenes"][0].items() if k != "index"}
-    assert all({k: v for k, v in s.items() if k != "index"} == first for s in out["scenes"])
+    first = {k: v for k, v in out["scenes"][0].items() if k not in ("index", "name")}
+    assert all({k: v for k, v in s.items() if k not in ("index", "name")} == first for s in out["scenes"])
     assert out["scenes"][0]["max_abs"] == 1
 
 
