@@ -1,7 +1,8 @@
 """python -m server [serve] [--host H] [--port P] [--workers N] · python -m server schema
 · python -m server worker (a Redis/RQ queue worker, with SHADEPLAY_REDIS_URL)
 · python -m server tradeoff scene.json [--repeats N] [--knobs JSON] [--json]
-· python -m server token add|list|revoke|import ... (bearer tokens: server/auth/cli.py)"""
+· python -m server token add|list|revoke|import ... (bearer tokens: server/auth/cli.py)
+· python -m server grade ASSIGNMENT SUBMISSIONS... (the instructor's grader: server/grader/cli.py)"""
 
 from __future__ import annotations
 
@@ -12,11 +13,15 @@ import sys
 
 def main(argv: list[str] | None = None) -> int:
     argv = list(sys.argv[1:] if argv is None else argv)
-    command = argv.pop(0) if argv and argv[0] in ("serve", "schema", "worker", "tradeoff", "token") else "serve"
+    command = argv.pop(0) if argv and argv[0] in ("serve", "schema", "worker", "tradeoff", "token", "grade") else "serve"
     if command == "tradeoff":
         from server.render.tradeoff_cli import tradeoff_main
 
         return tradeoff_main(argv)
+    if command == "grade":
+        from server.grader.cli import grade_main
+
+        return grade_main(argv)
     if command == "token":
         from server.auth.cli import token_main
 

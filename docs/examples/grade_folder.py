@@ -4,6 +4,10 @@
 
 Each ``*.frag`` in the folder is one student's submission (its file name is the student).
 Needs only httpx (or httpx2): ``pip install httpx``.
+
+The REST API in a page, to read or adapt.  For a class, use ``python -m server grade``
+(docs/autograding.md): an assignment file, points and partial credit, async jobs, resuming,
+Gradescope, PrairieLearn and Canvas outputs, the class report.
 """
 
 from __future__ import annotations
@@ -11,6 +15,7 @@ from __future__ import annotations
 import argparse
 import csv
 import sys
+import time
 from pathlib import Path
 
 try:
@@ -31,6 +36,16 @@ SCENES = [
 ]
 
 
+def post_grade(client, body: dict, tries: int = 20):
+    """A 429 (a limit) or a 503 (starting, or busy) is waited out as Retry-After says."""
+    for _ in range(tries):
+        r = client.post("/v1/grade", json=body)
+        if r.status_code not in (429, 503):
+            return r
+        time.sleep(min(60.0, float(r.headers.get("retry-after", "1"))))
+    return r
+
+
 def main() -> int:
     ap = argparse.ArgumentParser()
     ap.add_argument("folder", type=Path)
@@ -43,7 +58,10 @@ def main() -> int:
         for path in sorted(args.folder.glob("*.frag")):
             body = {"submission": {"shader": {"fragment": path.read_text()}}, "reference": REFERENCE,
                     "scenes": SCENES, "metric": args.metric}
-            r = client.post("/v1/grade", json=body)
+            r = post_grade(client, body)
+            if r.status_code >= 500:  # the service failed (502: no scene could be graded): no grade, not a 0
+                rows.append({"student": path.stem, "score": "", "passed": "", "reasons": f"not graded: HTTP {r.status_code}"})
+                continue
             r.raise_for_status()
             result = r.json()
             reasons = "; ".join(f"scene {s['index']}: {s['reason']}" for s in result["scenes"] if s["reason"])
