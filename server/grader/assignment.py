@@ -168,9 +168,10 @@ def _read(path: Path, loc: list) -> str:
     try:
         data = path.read_bytes()
     except OSError as exc:
-        raise ShadeplayError("invalid_assignment", f"{path}: {exc.strerror}", loc=loc) from None
+        raise ShadeplayError("invalid_assignment", f"{'.'.join(loc)} = {path}: {exc.strerror}", loc=loc) from None
     if len(data) > MAX_SOURCE_BYTES:
-        raise ShadeplayError("invalid_assignment", f"{path} is {len(data)} bytes, over {MAX_SOURCE_BYTES}", loc=loc)
+        raise ShadeplayError("invalid_assignment", f"{'.'.join(loc)} = {path} is {len(data)} bytes, "
+                             f"over {MAX_SOURCE_BYTES}", loc=loc)
     return data.decode("utf-8", errors="replace")
 
 
@@ -194,8 +195,10 @@ def load(path: str | Path) -> Assignment:
         assignment = Assignment.model_validate({**raw, "base": path.resolve().parent})
     except ValidationError as exc:
         first = exc.errors()[0]
-        where = ".".join(str(p) for p in first["loc"]) or "the file"
-        raise ShadeplayError("invalid_assignment", f"{path}: {where}: {first['msg']}", loc=list(first["loc"])) from None
+        msg = first["msg"].removeprefix("Value error, ")
+        where = ".".join(str(p) for p in first["loc"])
+        raise ShadeplayError("invalid_assignment", f"{path}: {where + ': ' if where else ''}{msg}",
+                             loc=list(first["loc"])) from None
     assignment.check_scenes()
     assignment.reference_fields()  # the reference's files exist and are readable
     return assignment

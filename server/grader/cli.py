@@ -31,7 +31,7 @@ from pathlib import Path
 from server.errors import ShadeplayError
 from server.grader import outcome as outcomes_of
 from server.grader.assignment import load, schema_text
-from server.grader.client import Embedded, GraderError, Remote
+from server.grader.client import Embedded, GraderError, Lazy, Remote
 from server.grader.jsonl import write_atomic
 from server.grader.resume import Outcomes
 from server.grader.submissions import discover, read
@@ -75,10 +75,11 @@ async def grade_all(assignment, subs: list, service, out: Path, parallel: int, r
 
     async def one(student: str, path: Path) -> dict:
         sub = read(student, path, assignment)
-        if sub.problems:
-            result = outcomes_of.format_error(assignment, sub, sub.problems)
-        elif resume and (old := kept.get(student, sub.fingerprint)) is not None:
+        # Unchanged since the last run (its format errors on disk are in the fingerprint too).
+        if resume and (old := kept.get(student, sub.fingerprint, images)) is not None:
             result = dict(old, resumed=True)
+        elif sub.problems:
+            result = outcomes_of.format_error(assignment, sub, sub.problems)
         else:
             body = assignment.grade_request(sub.sources, include_images=images)
             async with gate:
@@ -181,6 +182,7 @@ async def _main(args, formats: list[str]) -> int:
     args.out.mkdir(parents=True, exist_ok=True)
     service = Remote(args.url, args.token) if args.url else Embedded(args.workers)
     parallel = args.parallel or (4 if args.url else service.workers)
+    service = Lazy(service)
     from tqdm import tqdm
 
     start = time.monotonic()

@@ -61,7 +61,8 @@ class _Client:
             except httpx.TransportError as exc:
                 raise GraderError(f"the service at {self.client.base_url} cannot be reached: {exc!r}") from None
             if r.status_code in (401, 403):
-                raise GraderError(f"the service refused this token ({r.status_code}): {_message(r)}; "
+                asked = "refused this token" if "authorization" in self.client.headers else "asks for a token"
+                raise GraderError(f"the service {asked} ({r.status_code}): {_message(r)}; "
                                   "give an instructor's token with --token or SHADEPLAY_TOKEN")
             if r.status_code not in RETRY_STATUSES:
                 return r
@@ -77,13 +78,13 @@ class _Client:
             try:
                 r = await asyncio.wait_for(self._send("POST", "/v1/grade", deadline, json=body), budget_s)
             except asyncio.TimeoutError:
-                r = None
-            if r is None:
                 return Graded(0, {}, time.monotonic() - start)
+            if r is None:
+                return _busy(start)
             return Graded(r.status_code, _json(r), time.monotonic() - start)
         r = await self._send("POST", "/v1/grade", deadline, json=dict(body, **{"async": True}))
         if r is None:
-            return Graded(0, {}, time.monotonic() - start)
+            return _busy(start)
         if r.status_code != 202:
             return Graded(r.status_code, _json(r), time.monotonic() - start)
         url = _json(r)["url"]
@@ -118,7 +119,15 @@ def _json(r: httpx.Response) -> dict:
 
 
 def _message(r: httpx.Response) -> str:
-    return (_json(r).get("error") or {}).get("message") or f"HTTP {r.status_code}"
+    body = _json(r)
+    err = body["error"] if isinstance(body.get("error"), dict) else body
+    return err.get("message") or f"HTTP {r.status_code}"
+
+
+def _busy(start: float) -> Graded:
+    """The service kept answering 429/503 until the budget ran out: its state, not the submission's cost."""
+    return Graded(503, {"error": {"type": "busy", "message": "the service stayed busy (429/503) past the "
+                                                              "submission's time budget"}}, time.monotonic() - start)
 
 
 class Remote(_Client):
@@ -134,6 +143,29 @@ class Remote(_Client):
 
     async def __aexit__(self, *exc) -> None:
         await self.client.aclose()
+
+
+class Lazy:
+    """A service started only when a submission needs grading: a run in which every
+    submission is unchanged since the last (resumed) starts no render process."""
+
+    def __init__(self, service: _Client) -> None:
+        self.service, self._started, self._lock = service, False, asyncio.Lock()
+        self.workers = getattr(service, "workers", None)
+
+    async def grade(self, body: dict, budget_s: float) -> Graded:
+        async with self._lock:
+            if not self._started:
+                await self.service.__aenter__()
+                self._started = True
+        return await self.service.grade(body, budget_s)
+
+    async def __aenter__(self) -> Lazy:
+        return self
+
+    async def __aexit__(self, *exc) -> None:
+        if self._started:
+            await self.service.__aexit__(*exc)
 
 
 class Embedded(_Client):

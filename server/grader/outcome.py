@@ -14,7 +14,7 @@ Three kinds (``status``), because a course must tell them apart:
 from __future__ import annotations
 
 from server.grader.assignment import Assignment
-from server.grader.client import Graded
+from server.grader.client import Graded, GraderError
 from server.grader.submissions import Submission
 
 # A scene failing with one of these in every scene is the submission's form, not its shading.
@@ -90,16 +90,16 @@ def from_graded(assignment: Assignment, sub: Submission, graded: Graded) -> dict
     if graded.status == 0:
         return over_budget(assignment, sub, graded.seconds)
     body = graded.body
+    # A job's failure comes as {"error": {...}}; an HTTP error's body is the error itself.
+    err = body["error"] if isinstance(body.get("error"), dict) else body
     if graded.status in (502, 504) or (graded.status >= 500):
-        err = body.get("error") or {}
         return not_gradable(assignment, sub, f"the service failed: {err.get('message', graded.status)}", graded.seconds)
     if graded.status != 200:
-        err = body.get("error") or {}
         loc = err.get("loc") or []
         if graded.status == 413 or (loc and loc[0] == "submission"):
             # The student's source refused (too long, a NUL character): the form of the submission.
             return format_error(assignment, sub, format_messages(err), graded.seconds)
-        raise ValueError(f"the service refused the grade request ({graded.status}): {err.get('message')}")
+        raise GraderError(f"the service refused the assignment's grade request ({graded.status}): {err.get('message')}")
     scenes = []
     for spec, r in zip(assignment.scenes, body["scenes"], strict=True):
         images = r.get("images") or None

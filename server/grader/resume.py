@@ -27,12 +27,17 @@ class Outcomes:
         slug = re.sub(r"[^A-Za-z0-9_.-]+", "_", student).strip("._")[:80] or "student"
         return self.dir / f"{slug}-{hashlib.sha256(student.encode()).hexdigest()[:10]}.json"
 
-    def get(self, student: str, fingerprint: str) -> dict | None:
+    def get(self, student: str, fingerprint: str, images: bool = False) -> dict | None:
+        """The kept outcome, if it still holds; ``images``: only if it has its scenes'
+        images (a run for the report after one for the CSV grades again)."""
         try:
             kept = json.loads(self._path(student).read_text())
         except (OSError, ValueError):
             return None  # none kept, or a file a crash cut short: grade it again
         if kept.get("fingerprint") != fingerprint or kept.get("status") == "not_gradable":
+            return None
+        if images and any(s.get("status") == "graded" and not s.get("images") and not s.get("error")
+                          for s in kept.get("scenes") or ()):
             return None
         return kept
 

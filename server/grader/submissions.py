@@ -98,6 +98,10 @@ def read(student: str, path: Path, assignment: Assignment) -> Submission:
         if len(data) > MAX_SOURCE_BYTES:
             sub.problems.append(f"{match.name} is {len(data):,} bytes, over the limit of {MAX_SOURCE_BYTES:,}")
             continue
+        if b"\x00" in data:
+            at = data.index(b"\x00")
+            sub.problems.append(f"{match.name} holds NUL bytes (byte {at}; saved as UTF-16?): save it as plain text (UTF-8)")
+            continue
         try:
             sub.sources[stage] = data.decode("utf-8")
         except UnicodeDecodeError as exc:
