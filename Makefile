@@ -38,9 +38,11 @@ run: setup
 # assert the service's own latency while it is attacked (/livez under 1 s, p99 under
 # 50 ms), which a second test process on the same cores would distort.  Each run fails
 # on a failed test and on collecting none (pytest's 5), except that PYTEST_ARGS may
-# select no serial test.
+# select no serial test.  --dist loadgroup: tests marked with one xdist_group run on one
+# process (tests/robustness/test_image.py's, so its image is built once); the rest are
+# spread as before.
 test: test-setup
-	$(BIN)/python -m pytest -n 2 -m "not serial" $(PYTEST_ARGS)
+	$(BIN)/python -m pytest -n 2 --dist loadgroup -m "not serial" $(PYTEST_ARGS)
 	$(BIN)/python -m pytest -m serial $(PYTEST_ARGS) || { rc=$$?; [ $$rc -eq 5 ] && [ -n "$(PYTEST_ARGS)" ] || exit $$rc; }
 
 # Break the code on purpose (scripts/mutations.toml) and show which test catches each
