@@ -4,8 +4,8 @@ included, with and without the reference cache, embedded and against a running s
 
     .venv/bin/python -m bench.class_grading [--students 60] [--workers 2] [--repeats 1] [--smoke]
 
-The class: the typical mistakes of tests/grading_corpus/ and the correct shader, cycled,
-each with a comment of its own so that every student's program is a distinct source (as a
+The class: the typical mistakes of tests/grading_corpus/ and the correct shader, cycled
+(or ``--correct-share`` of it correct, the rest mistakes), each with a comment of its own so that every student's program is a distinct source (as a
 class's are: each is compiled, none is a program-cache hit).  The assignment is
 docs/examples/blinn_phong_point/assignment.toml, its scenes at ``--side``.
 Rows: the command's wall time (a fresh process: imports, render processes, EGL), per
@@ -33,13 +33,19 @@ ROOT = Path(__file__).resolve().parents[1]
 ASSIGNMENT = ROOT / "docs" / "examples" / "blinn_phong_point" / "assignment.toml"
 
 
-def make_class(folder: Path, students: int) -> None:
-    sources = [sub["shader"] for sub, _, _ in CASES.values() if "fragment" in sub["shader"] and "vertex" not in sub["shader"]
-               and "space" not in sub]
+def make_class(folder: Path, students: int, correct_share: float) -> None:
+    """``correct_share`` of the class hands in the correct shader, the rest the typical
+    mistakes in turn (0: the corpus's eight shaders cycled, one correct in eight)."""
+    sources = [sub["shader"]["fragment"] for sub, _, _ in CASES.values()
+               if "fragment" in sub["shader"] and "vertex" not in sub["shader"] and "space" not in sub]
+    correct, mistakes = sources[0], sources[1:]
     for i in range(students):
         d = folder / f"student{i:03d}"
         d.mkdir(parents=True)
-        text = sources[i % len(sources)]["fragment"]
+        if correct_share:
+            text = correct if (i % 100) < 100 * correct_share else mistakes[i % len(mistakes)]
+        else:
+            text = sources[i % len(sources)]
         # A comment after #version: a distinct source, the same shading.
         head, _, rest = text.partition("\n")
         (d / "blinn_phong.frag").write_text(f"{head}\n// student {i}\n{rest}")
@@ -68,13 +74,15 @@ def main() -> None:
     ap.add_argument("--side", type=int, default=256)
     ap.add_argument("--workers", type=int, default=2)
     ap.add_argument("--repeats", type=int, default=1)
+    ap.add_argument("--correct-share", type=float, default=0.0,
+                    help="the share of the class that is correct (default: the corpus cycled, 1 in 8)")
     ap.add_argument("--smoke", action="store_true", help=SMOKE_HELP)
     args = ap.parse_args()
     if args.smoke:
         args.students, args.side, args.workers, args.repeats = 3, 32, 1, 1
     with tempfile.TemporaryDirectory(prefix="sp-class-") as tmp:
         tmp = Path(tmp)
-        make_class(tmp / "class", args.students)
+        make_class(tmp / "class", args.students, args.correct_share)
         make_assignment(tmp / "assignment.json", args.side)
         base = [sys.executable, "-m", "server", "grade", str(tmp / "assignment.json"), str(tmp / "class"),
                 "--no-resume", "--format", "jsonl,canvas"]
@@ -97,7 +105,8 @@ def main() -> None:
         finally:
             server.stop()
     first = statistics.median(next(iter(rows.values())))
-    print(f"| {args.students} submissions × 6 scenes at {args.side}², {args.workers} render processes "
+    mix = f"{args.correct_share:.0%} correct" if args.correct_share else "the corpus cycled, 1 in 8 correct"
+    print(f"| {args.students} submissions ({mix}) × 6 scenes at {args.side}², {args.workers} render processes "
           f"| median s (of {args.repeats}) | per submission ms | × the first row |")
     print("|---|---:|---:|---:|")
     for name, times in rows.items():

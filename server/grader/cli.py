@@ -22,6 +22,7 @@ from __future__ import annotations
 import argparse
 import asyncio
 import os
+import shutil
 import statistics
 import sys
 import time
@@ -186,7 +187,11 @@ async def _main(args, formats: list[str]) -> int:
     from tqdm import tqdm
 
     start = time.monotonic()
-    with tqdm(total=len(subs), unit="submission", file=sys.stderr, disable=None, dynamic_ncols=True) as bar:
+    # On stderr when it is a terminal (disable=None), never in a log; a terminal that reports
+    # no size (a bare pty) gets 80 × 24 rather than no bar at all (tqdm shows none in 0 rows).
+    size = shutil.get_terminal_size((80, 24))
+    with tqdm(total=len(subs), unit="submission", file=sys.stderr, disable=None, ncols=size.columns or 80,
+              nrows=size.lines or 24) as bar:
         def progress(result: dict) -> None:
             bar.set_postfix_str(f"{result['student']}: {result['points'] if result['points'] is not None else '—'}",
                                 refresh=False)

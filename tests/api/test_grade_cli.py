@@ -288,3 +288,32 @@ def test_a_bad_assignment_file_stops_the_command_naming_the_key(tmp_path, capsys
     for piece in named:
         assert piece in err, (piece, err)
     assert not (tmp_path / "out").exists()
+
+
+def test_a_terminal_gets_a_progress_bar_and_a_log_does_not(graded, tmp_path):
+    """The bar is tqdm's on stderr when it is a terminal (a pty here), and absent when it
+    is a file or a pipe (CI, a cron job's log).  The class is resumed, so nothing renders."""
+    import pty
+
+    out = tmp_path / "out"
+    shutil.copytree(graded["out"], out)
+    args = _command(ASSIGNMENT, CLASS, "--out", out, "--format", "jsonl", "--url", "http://127.0.0.1:9")
+    leader, follower = pty.openpty()
+    process = subprocess.Popen(args, cwd=ROOT, env=_env(COLUMNS="120"), stdin=subprocess.DEVNULL,
+                               stdout=subprocess.DEVNULL, stderr=follower)
+    os.close(follower)
+    seen = b""
+    while True:
+        try:
+            chunk = os.read(leader, 4096)
+        except OSError:  # the child closed its end: EIO on Linux
+            break
+        if not chunk:
+            break
+        seen += chunk
+    os.close(leader)
+    assert process.wait(timeout=120) == 0, seen.decode(errors="replace")[-2000:]
+    text = seen.decode(errors="replace")
+    assert f"{len(STUDENTS)}/{len(STUDENTS)}" in text and "submission" in text, text[-2000:]
+    piped = _run(ASSIGNMENT, CLASS, "--out", out, "--format", "jsonl", "--url", "http://127.0.0.1:9")
+    assert piped.returncode == 0 and f"{len(STUDENTS)}/{len(STUDENTS)}" not in piped.stderr, piped.stderr

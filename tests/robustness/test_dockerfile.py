@@ -15,13 +15,16 @@ import subprocess
 import sys
 from pathlib import Path
 
+import pytest
+
 ROOT = Path(__file__).resolve().parents[2]
 DOCKERFILE = (ROOT / "docker" / "Dockerfile").read_text()
 
 
-def test_hadolint_passes():
+@pytest.mark.parametrize("dockerfile", ["docker/Dockerfile", "docker/prairielearn/Dockerfile"])
+def test_hadolint_passes(dockerfile):
     hadolint = shutil.which("hadolint") or str(Path(sys.executable).parent / "hadolint")
-    out = subprocess.run([hadolint, "--no-color", str(ROOT / "docker" / "Dockerfile")], capture_output=True, text=True, timeout=60)
+    out = subprocess.run([hadolint, "--no-color", str(ROOT / dockerfile)], capture_output=True, text=True, timeout=60)
     assert out.returncode == 0, out.stdout + out.stderr
 
 
