@@ -19,13 +19,20 @@ import tomllib
 from pathlib import Path
 from typing import Annotated, Any, Literal
 
+from pydantic import (
+    BaseModel,
+    ConfigDict,
+    Field,
+    ValidationError,
+    field_validator,
+    model_validator,
+)
 from pydantic.json_schema import SkipJsonSchema
-from pydantic import BaseModel, ConfigDict, Field, ValidationError, field_validator, model_validator
 
 from server.errors import ShadeplayError
 from server.quality.grading import DEFAULT_THRESHOLDS, MAX_SCENES, overlay
 from server.quality.metrics import Metric, passes
-from server.scene.schema import DIALECTS, DEFAULT_DIALECT, Scene
+from server.scene.schema import DEFAULT_DIALECT, DIALECTS, Scene
 
 # Gradescope's visibilities (its results.json); PrairieLearn shows every test, so a hidden
 # scene there is graded but listed without its images or reason (server/grader/prairielearn.py).

@@ -106,7 +106,7 @@ async def grade_all(assignment, subs: list, service, out: Path, parallel: int, r
 def _write(args, assignment, results: list[dict], formats: list[str]) -> list[Path]:
     out, written = args.out, []
     if "jsonl" in formats:
-        from server.grader.jsonl import write_jsonl  # noqa: I001 (the writers load only when asked for)
+        from server.grader.jsonl import write_jsonl
 
         write_jsonl(out / "grades.jsonl", results, images=args.images)
         written.append(out / "grades.jsonl")

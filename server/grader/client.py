@@ -77,7 +77,7 @@ class _Client:
         if not self.use_jobs:
             try:
                 r = await asyncio.wait_for(self._send("POST", "/v1/grade", deadline, json=body), budget_s)
-            except asyncio.TimeoutError:
+            except TimeoutError:
                 return Graded(0, {}, time.monotonic() - start)
             if r is None:
                 return _busy(start)

@@ -264,15 +264,17 @@ def test_topology_survives_a_killed_replica_and_worker(topology):
             START_S, "a slow render in flight on the victim and a worker grading", poll=0.05)
         killed_at, killed_wall = time.monotonic(), time.time()
         os.kill(victim.pid, signal.SIGKILL)
-        kill_sent = time.monotonic()
         os.kill(worker.pid, signal.SIGKILL)
-        # In flight at the kill: sent before it and not answered before it.  Not "unanswered
-        # now": a request the kill cut short is answered (nginx's 502) within milliseconds,
-        # and was once answered before this line ran.
-        with load.lock:
-            in_flight_at_kill = {c.rid for c in load.calls if c.t0 <= kill_sent and not c.t1 < killed_at}
         victim.process.wait(10)
+        dead_at = time.monotonic()  # reaped: dead by now (maybe not yet when os.kill returned)
         worker.process.wait(10)
+        # In flight at the kill: sent before the victim was dead and not answered before the
+        # kill.  Not "unanswered now": a request the kill cut short is answered (nginx's 502)
+        # within milliseconds, and was once answered before this line ran.  Not "sent before
+        # os.kill returned": SIGKILL lands a moment after os.kill returns, and a render sent in that
+        # moment was proxied to the victim and answered 502 (seen once, in a CI run).
+        with load.lock:
+            in_flight_at_kill = {c.rid for c in load.calls if c.t0 <= dead_at and not c.t1 < killed_at}
         # Load goes on past nginx's fail_timeout (so the dead replica is tried again) and past
         # the killed worker's claim (so its job is handed back).
         wait_until(lambda: time.monotonic() - killed_at > max(2 * FAIL_TIMEOUT_S, CLAIM_TTL_S + 2 * REAP_S) + 1, 60,
