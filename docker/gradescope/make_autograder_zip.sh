@@ -69,8 +69,12 @@ check=${SHADEPLAY_PYTHON:-$repo/.venv/bin/python}
 if [ -x "$check" ]; then
     PYTHONDONTWRITEBYTECODE=1 PYTHONPATH=$stage/shadeplay "$check" -c '
 import sys
+from server.errors import ShadeplayError
 from server.grader.assignment import load
-a = load(sys.argv[1])
+try:
+    a = load(sys.argv[1])
+except ShadeplayError as exc:
+    sys.exit(f"make_autograder_zip.sh: the assignment file is not right: {exc.message}")
 print(f"{a.title!r}: {len(a.scenes)} scenes, {a.max_points:g} points")' "$stage/assignment/assignment.toml"
 else
     echo "note: no $check to check the assignment file with (make setup makes one); not checked" >&2

@@ -43,8 +43,10 @@ SINGLE = {"gradescope", "prairielearn"}
 
 
 def _parser() -> argparse.ArgumentParser:
-    ap = argparse.ArgumentParser(prog="python -m server grade", description=__doc__.split("\n\n")[1],
-                                 formatter_class=argparse.RawDescriptionHelpFormatter)
+    ap = argparse.ArgumentParser(prog="python -m server grade", description=(
+        "Grade one submission or a class folder against an assignment file, on a service embedded in this "
+        "command or a running one (--url); write the outputs --format asks for into --out "
+        "(docs/autograding.md)."))
     ap.add_argument("assignment", type=Path, nargs="?", help="the assignment file (TOML)")
     ap.add_argument("submissions", type=Path, nargs="*", help="a submission (file or folder), or a class folder")
     ap.add_argument("--schema", action="store_true", help="print the assignment file's JSON Schema and exit")
@@ -115,6 +117,9 @@ def _write(args, assignment, results: list[dict], formats: list[str]) -> list[Pa
         from server.grader.gradebook import read_roster
 
         roster = read_roster(args.roster)
+    if roster and args.column and not any(k == args.column or k.startswith(f"{args.column} (") for k in roster[0]):
+        print(f"warning: --column {args.column!r} is no column of {args.roster}: Canvas will make it a new "
+              "assignment (give the column's title as the gradebook export writes it)", file=sys.stderr)
     for fmt, name in (("canvas", "canvas.csv"), ("moodle", "moodle.csv")):
         if fmt in formats:
             from server.grader import gradebook
@@ -138,10 +143,12 @@ def _write(args, assignment, results: list[dict], formats: list[str]) -> list[Pa
 
 def _summary(results: list[dict]) -> str:
     by = {k: sum(r["status"] == k for r in results) for k in ("graded", "format_error", "not_gradable")}
-    points = [r["points"] for r in results if r["points"] is not None]
-    median = f"; median {statistics.median(points):g} / {results[0]['max_points']:g} points" if points else ""
-    return (f"{len(results)} submissions: {by['graded']} graded, {by['format_error']} not gradable as handed in "
-            f"(format errors), {by['not_gradable']} not graded (the service failed: run again){median}")
+    graded = [r["points"] for r in results if r["status"] == "graded"]
+    median = (f"; median of the graded {round(statistics.median(graded), 2):g} / {results[0]['max_points']:g} points"
+              if graded else "")
+    # The words of docs/autograding.md's three kinds of outcome.
+    return (f"{len(results)} submissions: {by['graded']} graded, {by['format_error']} format errors (0 points: "
+            f"not gradable as handed in), {by['not_gradable']} not gradable (the service failed: run again){median}")
 
 
 def grade_main(argv: list[str]) -> int:

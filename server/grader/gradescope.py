@@ -215,9 +215,11 @@ def results(assignment: Assignment, outcome: dict) -> dict:
         summary = md_text(outcome.get("message") or f"{num(total)} / {num(assignment.max_points)} points")
     else:
         # Gradescope hides the total while tests are hidden; the output must not tell it either.
+        rest = len(tests) - len(shown)
         summary = md_text(f"{num(sum(t['score'] for t in shown))} / {num(sum(t['max_score'] for t in shown))} "
-                          f"points on the {len(shown)} scenes shown here; the other {len(tests) - len(shown)} "
-                          "are graded and count, and are not shown here.")
+                          f"points on the {len(shown)} scene{'s' * (len(shown) != 1)} shown here; "
+                          f"{'another scene is' if rest == 1 else f'{rest} other scenes are'} graded and "
+                          f"count{'s' * (rest == 1)}, and not shown here.")
     return _top(outcome, total, summary, tests)
 
 

@@ -196,7 +196,8 @@ def test_the_class_csv_and_report_carry_every_student(graded):
     assert all(student in index for student in STUDENTS)
     statuses = [want["status"] for want in STUDENTS.values()]
     assert (f"{len(STUDENTS)} submissions: {statuses.count('graded')} graded, "
-            f"{statuses.count('format_error')} not gradable as handed in") in graded["stderr"]
+            f"{statuses.count('format_error')} format errors (0 points: not gradable as handed in), 0 not gradable "
+            "(the service failed: run again)") in graded["stderr"]
     assert f"wrote {graded['out'] / 'grades.jsonl'}" in graded["stderr"]
 
 
@@ -317,3 +318,26 @@ def test_a_terminal_gets_a_progress_bar_and_a_log_does_not(graded, tmp_path):
     assert f"{len(STUDENTS)}/{len(STUDENTS)}" in text and "submission" in text, text[-2000:]
     piped = _run(ASSIGNMENT, CLASS, "--out", out, "--format", "jsonl", "--url", "http://127.0.0.1:9")
     assert piped.returncode == 0 and f"{len(STUDENTS)}/{len(STUDENTS)}" not in piped.stderr, piped.stderr
+
+
+def test_a_roster_names_the_column_and_a_wrong_column_is_warned_about(graded, tmp_path):
+    """With Canvas's export as --roster, the assignment's column is found by its title
+    ("Title (id)") and students by their login; a --column that is no column of the roster
+    is warned about (Canvas would make a new assignment).  Resumed: nothing renders."""
+    out = tmp_path / "out"
+    shutil.copytree(graded["out"], out)
+    title = tomllib.loads(ASSIGNMENT.read_text())["title"]
+    roster = tmp_path / "roster.csv"
+    roster.write_text("Student,ID,SIS User ID,SIS Login ID,Section,Other (1),{} (4242)\n"
+                      "    Points Possible,,,,,5,10\n"
+                      "\"Correct, Alice\",101,S101,alice_correct,A,5,\n"
+                      "\"Nobody, Ned\",102,S102,ned,A,4,\n".format(title))
+    base = (ASSIGNMENT, CLASS, "--out", out, "--format", "canvas", "--roster", roster, "--url", "http://127.0.0.1:9")
+    r = _run(*base)
+    assert r.returncode == 0 and "is no column" not in r.stderr, r.stderr
+    rows = list(csv.reader((out / "canvas.csv").read_text().splitlines()))
+    assert rows[0][-1] == f"{title} (4242)"
+    cells = {row[3]: row[-1] for row in rows[2:]}
+    assert float(cells["alice_correct"]) == sum(STUDENTS["alice_correct"]["points"]) and cells["ned"] == ""
+    r = _run(*base, "--column", "HW9")
+    assert r.returncode == 0 and "--column 'HW9' is no column" in r.stderr, r.stderr

@@ -91,6 +91,18 @@ def test_a_folder_without_an_assignment_is_refused(tmp_path):
     assert not (tmp_path / "x.zip").exists()
 
 
+def test_a_wrong_assignment_file_is_refused_in_words_before_any_zip(tmp_path):
+    hw = tmp_path / "hw"
+    hw.mkdir()
+    text = (ROOT / "docs" / "examples" / "blinn_phong_point" / "assignment.toml").read_text()
+    (hw / "assignment.toml").write_text(text.replace("zero_credit = 0.1", "zero_credit = 0.001", 1))
+    out = subprocess.run(["bash", str(ROOT / "docker" / "gradescope" / "make_autograder_zip.sh"),
+                          str(hw), str(tmp_path / "x.zip")], capture_output=True, text=True, timeout=60)
+    assert out.returncode != 0 and "Traceback" not in out.stderr, out.stderr
+    assert "the assignment file is not right" in out.stderr and "zero_credit" in out.stderr
+    assert not (tmp_path / "x.zip").exists()
+
+
 @pytest.mark.parametrize("script", SCRIPTS, ids=lambda p: p.name)
 def test_the_scripts_parse_and_pass_shellcheck(script):
     assert os.access(script, os.X_OK), f"{script} is not executable"
