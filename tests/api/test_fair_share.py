@@ -85,7 +85,10 @@ def test_a_later_student_goes_before_the_first_students_next_job(tmp_path):
     with TestClient(app) as client, ThreadPoolExecutor(4) as pool:
         first = pool.submit(render, "alice", 1, 1.0)
         wait_until(lambda: _state(client, "alice", "running") == 1, 60, "alice's first render running")
-        second = pool.submit(render, "alice", 2)
+        # Her second job also holds the process a second: ``done`` is the order the answers
+        # reach the client threads, and a fast second render once overtook bob's answer on a
+        # loaded machine although the process had rendered bob's first (CI).
+        second = pool.submit(render, "alice", 2, 1.0)
         wait_until(lambda: _state(client, "alice", "waiting") == 1, 60, "alice's second render waiting")
         late = pool.submit(render, "bob", 3)
         wait_until(lambda: _state(client, "bob", "waiting") == 1, 60, "bob's render waiting")
