@@ -18,6 +18,8 @@ zlib level 1, Z_RLE) on every standard scene at 256² to 2048².
 
 from __future__ import annotations
 
+import base64
+import binascii
 import io
 import struct
 import zlib
@@ -34,9 +36,26 @@ MEDIA_TYPES = {"png": "image/png", "webp": "image/webp", "jpeg": "image/jpeg"}
 DEFAULT_JPEG_QUALITY = 90
 
 PNG_SIGNATURE = b"\x89PNG\r\n\x1a\n"
+# How the answers carry images in JSON (grades' heatmaps and renders, the graders' outputs).
+PNG_DATA_URL = "data:image/png;base64,"
 # PNG's per-row filter types (the PNG specification, section 9).
 FILTERS = {"none": 0, "sub": 1, "up": 2}
 _RGB = 2  # PNG colour type: truecolour
+
+
+def png_data_url(png: bytes) -> str:
+    return PNG_DATA_URL + base64.b64encode(png).decode("ascii")
+
+
+def png_from_data_url(url) -> bytes | None:
+    """The PNG a data URL holds; None for anything else (not base64, no PNG signature)."""
+    if not isinstance(url, str) or not url.startswith(PNG_DATA_URL):
+        return None
+    try:
+        data = base64.b64decode(url[len(PNG_DATA_URL):], validate=True)
+    except (binascii.Error, ValueError):
+        return None
+    return data if data.startswith(PNG_SIGNATURE) and len(data) >= 24 else None
 
 
 def encode_png(pixels: np.ndarray) -> bytes:

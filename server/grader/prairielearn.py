@@ -44,6 +44,7 @@ from typing import TYPE_CHECKING
 
 from PIL import Image
 
+from server.encode import PNG_DATA_URL, png_data_url
 from server.grader.gradescope import (  # the scene in words
     band_text,
     error_lines,
@@ -63,7 +64,6 @@ MAX_BYTES = 1_000_000
 MIN_SIDE = 16  # smaller than this an image tells nothing: drop it instead
 IMAGE_LABELS = (("submission", "Yours"), ("reference", "Expected"), ("difference", "Difference (FLIP)"))
 TEXT_CHARS = 2000  # each string, when text alone is over the cap
-PNG_PREFIX = "data:image/png;base64,"
 
 
 def hidden_note(visibility: str) -> str:
@@ -139,10 +139,10 @@ def _image_lists(data: dict) -> list[list[dict]]:
 
 def _decode(url: str) -> Image.Image | None:
     """The PNG a data URL holds; None for anything else (it cannot be shrunk, only dropped)."""
-    if not url.startswith(PNG_PREFIX):
+    if not url.startswith(PNG_DATA_URL):
         return None
     try:
-        img = Image.open(io.BytesIO(base64.b64decode(url[len(PNG_PREFIX):], validate=True)))
+        img = Image.open(io.BytesIO(base64.b64decode(url[len(PNG_DATA_URL):], validate=True)))
         img.load()
         return img
     except (OSError, ValueError):
@@ -156,7 +156,7 @@ def _shrunk(img: Image.Image | None, factor: int) -> str | None:
         return None
     buf = io.BytesIO()
     img.reduce(factor).save(buf, "PNG", compress_level=9)
-    return PNG_PREFIX + base64.b64encode(buf.getvalue()).decode("ascii")
+    return png_data_url(buf.getvalue())
 
 
 def _replace_images(data: dict, urls: list[str] | None, note: str) -> dict:

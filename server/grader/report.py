@@ -14,8 +14,6 @@ and a student's file name is derived, never taken (:func:`student_files`).
 
 from __future__ import annotations
 
-import base64
-import binascii
 import hashlib
 import html
 import os
@@ -24,9 +22,9 @@ import statistics
 import unicodedata
 from pathlib import Path
 
+from server.encode import png_from_data_url
 from server.quality.metrics import LOWER_IS_BETTER
 
-PNG_SIGNATURE = b"\x89PNG\r\n\x1a\n"
 # What each image is, in the order a student reads them (the outcome's images keys).
 ROLES = (("submission", "Yours"), ("reference", "Expected"), ("difference", "Difference"))
 VISIBILITY_TAGS = {"visible": None, "hidden": "hidden", "after_due_date": "after due date",
@@ -152,24 +150,13 @@ def _write(path: Path, text: str | bytes) -> None:
         raise
 
 
-def _png(data_url) -> bytes | None:
-    """A PNG data URL's bytes; None for anything else (the report writes PNGs only)."""
-    if not isinstance(data_url, str) or not data_url.startswith("data:image/png;base64,"):
-        return None
-    try:
-        data = base64.b64decode(data_url.split(",", 1)[1], validate=True)
-    except (binascii.Error, ValueError):
-        return None
-    return data if data.startswith(PNG_SIGNATURE) and len(data) >= 24 else None
-
-
 def _write_images(folder: Path, assignment, outcome: dict) -> dict:
     """Each scene's images as files in the student's folder: {(scene index, role): (file, w, h)}."""
     written = {}
     for i, scene in enumerate(_scenes(assignment, outcome)):
         images = (scene or {}).get("images") or {}
         for role, _ in ROLES:
-            data = _png(images.get(role))
+            data = png_from_data_url(images.get(role))
             if data is None:
                 continue
             folder.mkdir(exist_ok=True)

@@ -25,23 +25,18 @@ and its pair sent with the PNG: a class's submissions render each reference once
 from __future__ import annotations
 
 import asyncio
-import base64
 import copy
 import math
 from collections.abc import Callable
 from typing import Any, Protocol
 
+from server.encode import png_data_url
 from server.errors import RenderFailed, ShadeplayError, public_message
 from server.scene.parse import asset_meta, parse_scene, scene_hash
 
 MAX_SCENES = 32
 # Chosen from the measured margins of the student-mistake corpus (docs/autograding.md).
 DEFAULT_THRESHOLDS = {"flip": 0.01, "psnr": 50.0, "max_abs": 4, "ssim": 0.995}
-
-
-def png_data_url(png: bytes) -> str:
-    """A PNG as the data URL an answer carries its images in (both sides make them)."""
-    return "data:image/png;base64," + base64.b64encode(png).decode("ascii")
 
 
 def overlay(base: Any, top: Any) -> Any:

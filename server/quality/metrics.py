@@ -13,7 +13,6 @@
 
 from __future__ import annotations
 
-import base64
 import math
 from dataclasses import asdict, dataclass
 from functools import lru_cache
@@ -21,7 +20,7 @@ from typing import Literal
 
 import numpy as np
 
-from server.encode import encode_png
+from server.encode import encode_png, png_data_url
 
 PSNR_IDENTICAL_DB = 100.0
 METRICS = ("flip", "psnr", "max_abs", "ssim")
@@ -47,7 +46,7 @@ class Comparison:
         return d
 
     def heatmap_data_url(self) -> str:
-        return "data:image/png;base64," + base64.b64encode(self.heatmap_png).decode()
+        return png_data_url(self.heatmap_png)
 
 
 def _round(x: float, digits: int = 6) -> float:

@@ -13,10 +13,9 @@ from typing import Any, Awaitable, Callable
 
 import numpy as np
 
-from server.encode import decode_png, encode_png
+from server.encode import decode_png, encode_png, png_data_url
 from server.errors import ShadeplayError
 from server.protocol import GradePair
-from server.quality.grading import png_data_url
 from server.quality.metrics import compare, identical, passes, reason
 from server.scene.schema import Scene
 
