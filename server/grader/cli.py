@@ -21,6 +21,7 @@ from __future__ import annotations
 
 import argparse
 import asyncio
+import importlib
 import os
 import shutil
 import statistics
@@ -134,7 +135,7 @@ def _write(args, assignment, results: list[dict], formats: list[str]) -> list[Pa
 
         written.append(write_report(out / "report", assignment, results))
     for fmt in SINGLE & set(formats):
-        mod = __import__(f"server.grader.{fmt}", fromlist=["results", "write"])
+        mod = importlib.import_module(f"server.grader.{fmt}")
         path = args.results or out / "results.json"
         mod.write(path, mod.results(assignment, results[0]))
         written.append(path)

@@ -71,6 +71,12 @@ class _Client:
                 return None
             await asyncio.sleep(wait)
 
+    async def _ready(self, within_s: float, what: str) -> None:
+        """Wait out /readyz's 503s (render processes starting), up to ``within_s``."""
+        r = await self._send("GET", "/readyz", time.monotonic() + within_s)
+        if r is None or r.status_code != 200:
+            raise GraderError(f"{what} is not ready: {_message(r) if r else f'still starting after {within_s:g} s'}")
+
     async def grade(self, body: dict, budget_s: float) -> Graded:
         start = time.monotonic()
         deadline = start + budget_s
@@ -136,9 +142,7 @@ class Remote(_Client):
         self.client = httpx.AsyncClient(base_url=url.rstrip("/"), headers=headers, timeout=timeout_s)
 
     async def __aenter__(self) -> Remote:
-        r = await self._send("GET", "/readyz", time.monotonic() + 60)
-        if r is None or r.status_code != 200:
-            raise GraderError(f"the service at {self.client.base_url} is not ready: {_message(r) if r else 'still starting'}")
+        await self._ready(60, f"the service at {self.client.base_url}")
         return self
 
     async def __aexit__(self, *exc) -> None:
@@ -194,10 +198,7 @@ class Embedded(_Client):
         await self._stack.enter_async_context(app.router.lifespan_context(app))
         self.client = await self._stack.enter_async_context(
             httpx.AsyncClient(transport=httpx.ASGITransport(app=app), base_url="http://embedded", timeout=None))
-        # Ready once a render process has rendered (what /readyz waits for).
-        r = await self._send("GET", "/readyz", time.monotonic() + 120)
-        if r is None or r.status_code != 200:
-            raise GraderError(f"the embedded service did not start: {_message(r) if r else 'not ready in 120 s'}")
+        await self._ready(120, "the embedded service")  # once a render process has rendered
         return self
 
     async def __aexit__(self, *exc) -> None:

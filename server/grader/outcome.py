@@ -63,7 +63,8 @@ def _outcome(assignment: Assignment, sub: Submission, status: str, scenes: list[
             message = "not graded as handed in (0 points): " + "; ".join(format_errors)
     return {"student": sub.student, "submission": str(sub.path), "assignment": assignment.title,
             "fingerprint": sub.fingerprint, "status": status, "points": points, "max_points": max_points,
-            "score": None if points is None else (points / max_points if max_points else 1.0),
+            "score": None if points is None else 0.0 if status == "format_error" else
+                     (points / max_points if max_points else 1.0),
             "format_errors": list(format_errors), "message": message, "seconds": round(seconds, 3), "scenes": scenes}
 
 
@@ -119,9 +120,6 @@ def from_graded(assignment: Assignment, sub: Submission, graded: Graded) -> dict
     errors = [s["error"] for s in scenes]
     if all(e and e.get("type") in FORMAT_ERRORS for e in errors):
         messages = list(dict.fromkeys(m for e in errors for m in format_messages(e)))
-        out = _outcome(assignment, sub, "format_error", scenes, graded.seconds, messages)
-        for s in out["scenes"]:
-            s["points"], s["credit"] = 0.0, 0.0
-        out["points"], out["score"] = 0.0, 0.0
-        return out
+        # Every scene failed with its error: credit 0, so 0 points (the service's own rule).
+        return _outcome(assignment, sub, "format_error", scenes, graded.seconds, messages)
     return _outcome(assignment, sub, "graded", scenes, graded.seconds)
