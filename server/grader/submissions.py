@@ -9,7 +9,8 @@ submission file's extension (``alice.frag``, as docs/examples/grade_folder.py to
 A file is found by its exact name, else by its name in any case, anywhere in the
 submission's tree (Gradescope keeps the folders a student uploads), the shallowest first.
 A file the assignment needs and the submission lacks is a format error naming what the
-submission does hold, never a crash.
+submission does hold, never a crash; so is one that is a symbolic link (it could point at
+the reference solution beside the assignment in a grader's container).
 """
 
 from __future__ import annotations
@@ -43,7 +44,8 @@ def _tree(root: Path) -> list[Path]:
     for p in sorted(root.rglob("*"), key=lambda p: (len(p.parts), str(p))):
         if len(out) >= MAX_TREE_FILES:
             break
-        if p.is_file() and not any(part.startswith(".") for part in p.relative_to(root).parts):
+        # Links listed (to be refused by name in read()), hidden files not.
+        if (p.is_file() or p.is_symlink()) and not any(part.startswith(".") for part in p.relative_to(root).parts):
             out.append(p)
     return out
 
@@ -93,6 +95,11 @@ def read(student: str, path: Path, assignment: Assignment) -> Submission:
         if match is None:
             held = ", ".join(sorted(p.name for p in files)[:12]) or "no files"
             sub.problems.append(f"the submission has no {name} (the {stage} shader); it holds: {held}")
+            continue
+        if match is not path and match.is_symlink():
+            # A link could point anywhere the grader can read: the reference solution beside
+            # the assignment in a Gradescope or PrairieLearn container.
+            sub.problems.append(f"{match.name} is a symbolic link, not a file: hand in the file itself")
             continue
         data = match.read_bytes()
         if len(data) > MAX_SOURCE_BYTES:

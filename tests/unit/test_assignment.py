@@ -158,6 +158,20 @@ def test_a_missing_or_unreadable_file_is_a_problem_named_in_words(tmp_path):
     assert "not UTF-8" in read("erin", tmp_path / "erin", a).problems[0]
 
 
+def test_a_link_in_a_submission_is_refused_not_followed(tmp_path):
+    """A student's blinn_phong.frag that links to the reference solution (readable beside the
+    assignment in a Gradescope container) is a format error; its target is never read."""
+    a = load(BLINN)
+    (tmp_path / "secret.frag").write_text("// the instructor's solution")
+    (tmp_path / "mallory" / "hw").mkdir(parents=True)
+    (tmp_path / "mallory" / "hw" / "blinn_phong.frag").symlink_to(tmp_path / "secret.frag")
+    sub = read("mallory", tmp_path / "mallory", a)
+    assert sub.sources == {} and sub.problems == ["blinn_phong.frag is a symbolic link, not a file: hand in the file itself"]
+    (tmp_path / "dangling").mkdir()
+    (tmp_path / "dangling" / "blinn_phong.frag").symlink_to(tmp_path / "nowhere.frag")
+    assert "symbolic link" in read("dangling", tmp_path / "dangling", a).problems[0]
+
+
 def test_the_fingerprint_follows_the_sources_and_the_assignment(tmp_path):
     a = load(BLINN)
     (tmp_path / "s").mkdir()
