@@ -9,11 +9,18 @@ zlib level 1, Z_RLE) on every standard scene at 256² to 2048².
   table), 0.98× its bytes, never larger.  Pillow also tries Average and Paeth on every
   row, which is where most of its time went; a single fixed filter with a faster deflate
   (ISA-L, libdeflate, zlib-ng) was 3–10× faster but up to 1.2–2.3× larger on the textured
-  scene, so it is not used for 8 bits.
+  scene, so it is not the 8-bit default (it is ``fast``, below).
 * 16 bits: the Up filter on every row, deflated by ISA-L (``isal``) at level 1, in the
   few lines of PNG chunk framing below: 0.15× pypng's time (the previous 16-bit encoder)
   and 0.57× its bytes; libpng's best at 16 bits took 0.52× the time.  The high byte of a
   16-bit channel changes slowly from row to row, which Up turns into zeros.
+
+``encoder="fast"`` (``POST /v1/render?png=fast``, docs/api.md) trades bytes for time: at 8
+bits the Sub filter on every row, deflated by ISA-L at level 1, in the same framing:
+0.07–0.27× the default's time and 0.84–1.50× its bytes (median 1.11×) on the standard
+scenes at 256² to 2048².  fpng (the ``fpng`` package) was no faster (0.08–0.27×) and
+1.23–1.90× the bytes, so it is not used.  At 16 bits the default is already the fastest
+measured: ``fast`` is the same PNG.
 """
 
 from __future__ import annotations
@@ -41,6 +48,8 @@ PNG_DATA_URL = "data:image/png;base64,"
 # PNG's per-row filter types (the PNG specification, section 9).
 FILTERS = {"none": 0, "sub": 1, "up": 2}
 _RGB = 2  # PNG colour type: truecolour
+# The PNG encoders a request can choose (?png=): the default is the smallest of the fast ones.
+PNG_ENCODERS = ("default", "fast")
 
 
 def png_data_url(png: bytes) -> str:
@@ -58,12 +67,21 @@ def png_from_data_url(url) -> bytes | None:
     return data if data.startswith(PNG_SIGNATURE) and len(data) >= 24 else None
 
 
-def encode_png(pixels: np.ndarray) -> bytes:
-    """``pixels``: (H, W, 3) uint8, or uint16 for a 16-bit PNG; row 0 at the top."""
+def _isal_1(data) -> bytes:
+    return isal_zlib.compress(data, 1)
+
+
+def encode_png(pixels: np.ndarray, encoder: str = "default") -> bytes:
+    """``pixels``: (H, W, 3) uint8, or uint16 for a 16-bit PNG; row 0 at the top.
+    ``encoder``: one of PNG_ENCODERS (the same pixels either way; "fast" costs bytes)."""
+    if encoder not in PNG_ENCODERS:
+        raise ValueError(f"encoder: one of {', '.join(PNG_ENCODERS)}")
     if min(pixels.strides) < 0:
         pixels = pixels.copy()  # libpng takes rows in memory order; a flipped view is copied
     if pixels.dtype == np.uint16:
-        return frame_png(pixels, "up", lambda data: isal_zlib.compress(data, 1))
+        return frame_png(pixels, "up", _isal_1)
+    if encoder == "fast":
+        return frame_png(pixels, "sub", _isal_1)
     return imagecodecs.png_encode(
         pixels, level=1, strategy=imagecodecs.PNG.STRATEGY.RLE, filter=imagecodecs.PNG.FILTER.FAST
     )
@@ -122,11 +140,12 @@ def encode_jpeg(pixels: np.ndarray, quality: int | None = None) -> bytes:
 
 
 def encode_image(result, png_bits: int, fmt: dict | None = None) -> bytes:
-    """A render's image in ``fmt`` = {"type": "png" | "webp" | "jpeg", "quality": int | None}
-    (PNG when None).  PNG honours the scene's png_bits; WebP and JPEG are 8-bit formats."""
+    """A render's image in ``fmt`` = {"type": "png" | "webp" | "jpeg", "quality": int | None,
+    and for PNG "encoder": one of PNG_ENCODERS, absent: the default} (PNG when None).  PNG
+    honours the scene's png_bits; WebP and JPEG are 8-bit formats."""
     kind = (fmt or {}).get("type", "png")
     if kind == "png":
-        return result.png(png_bits)
+        return encode_png(result.channels(png_bits), (fmt or {}).get("encoder") or "default")
     quality = (fmt or {}).get("quality")
     return encode_webp(result.pixels, quality) if kind == "webp" else encode_jpeg(result.pixels, quality)
 

@@ -25,10 +25,12 @@ PNG = {"type": "png", "quality": None}
 
 
 def format_tag(fmt: dict | None) -> str:
-    """"png", "webp" (lossless), "webp;q=80", "jpeg;q=90": the part of the ETag a format adds."""
+    """"png", "png;encoder=fast", "webp" (lossless), "webp;q=80", "jpeg;q=90": the part of
+    the ETag a format adds (a PNG encoder other than the default makes its own bytes)."""
     fmt = fmt or PNG
-    quality = fmt.get("quality")
-    return fmt["type"] + ("" if quality is None else f";q={quality}")
+    quality, encoder = fmt.get("quality"), fmt.get("encoder", "default")
+    return (fmt["type"] + ("" if encoder == "default" else f";encoder={encoder}")
+            + ("" if quality is None else f";q={quality}"))
 
 
 @dataclass

@@ -4,6 +4,8 @@
 scene asks), ``image/webp`` (lossless, or lossy with ``?quality=1..100``) or
 ``image/jpeg`` (``?quality=``, default 90) for previews; both are 8-bit.  The most
 preferred (highest q) of those wins, PNG on a tie or when nothing listed is offered.
+``?png=fast`` chooses a faster PNG encoder that costs bytes (the same pixels;
+server/encode.py, docs/api.md); WebP and JPEG ignore it.
 """
 
 from __future__ import annotations
@@ -18,7 +20,7 @@ from server.api.body import read_json
 from server.api.deps import AssetsDep, BudgetDep, RenderDep, SettingsDep
 from server.api.openapi import BODY, RENDERS, SCENE_REF, binary, body, errors, header
 from server.config import Settings
-from server.encode import DEFAULT_JPEG_QUALITY, MEDIA_TYPES
+from server.encode import DEFAULT_JPEG_QUALITY, MEDIA_TYPES, PNG_ENCODERS
 from server.errors import ShadeplayError, invalid
 from server.scene.parse import parse_scene
 
@@ -29,6 +31,11 @@ RENDER_BODY = dict(SCENE_BODY, parameters=[{
     "name": "quality", "in": "query", "required": False,
     "schema": {"type": "integer", "minimum": 1, "maximum": 100},
     "description": "lossy quality for Accept: image/webp (absent: lossless) and image/jpeg (absent: 90); PNG ignores it",
+}, {
+    "name": "png", "in": "query", "required": False,
+    "schema": {"type": "string", "enum": list(PNG_ENCODERS), "default": "default"},
+    "description": "the PNG encoder: default (the smaller PNG) or fast (about 5x faster to encode at 8 bits, up to "
+                   "1.5x the bytes; the same pixels); each has its own ETag; WebP and JPEG ignore it",
 }])
 
 # validate: body read and scene validated; etag: canonical JSON and its hash; ipc: the
@@ -75,6 +82,8 @@ def negotiate(accept: str | None) -> str:
 
 
 def requested_format(request: Request) -> dict:
+    """{"type", "quality"} (server/encode.py: encode_image), and "encoder" for a PNG whose
+    encoder is not the default."""
     kind = negotiate(request.headers.get("accept"))
     raw = request.query_params.get("quality")
     quality = None
@@ -82,8 +91,13 @@ def requested_format(request: Request) -> dict:
         if not raw.isdigit() or not 1 <= int(raw) <= 100:
             raise invalid(["quality"], "an integer from 1 to 100")
         quality = int(raw)
+    encoder = request.query_params.get("png", "default")
+    if encoder not in PNG_ENCODERS:
+        raise invalid(["png"], "one of " + ", ".join(PNG_ENCODERS) + " (the PNG encoder)")
     if kind == "png":
         quality = None  # PNG is lossless: the parameter does not apply
+        if encoder != "default":  # the default's format stays {"type": "png", "quality": None}
+            return {"type": "png", "quality": None, "encoder": encoder}
     elif kind == "jpeg" and quality is None:
         quality = DEFAULT_JPEG_QUALITY
     return {"type": kind, "quality": quality}
@@ -151,7 +165,7 @@ async def render(request: Request, renderer: RenderDep, settings: SettingsDep, a
     etag = renderer.etag(scene, fmt)
     t2 = time.perf_counter()
     timings = {"validate": (t1 - t0) * 1e3, "etag": (t2 - t1) * 1e3}
-    # The body depends on Accept (and, for previews, on ?quality=, which is in the URL).
+    # The body depends on Accept (and on ?quality= and ?png=, which are in the URL).
     vary = {"Vary": "Accept"}
     if etag_matches(request.headers.get("if-none-match"), etag):
         timings["total"] = (time.perf_counter() - t0) * 1e3

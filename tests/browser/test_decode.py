@@ -10,7 +10,7 @@ import base64
 import numpy as np
 import pytest
 
-from server.encode import encode_png, encode_webp
+from server.encode import PNG_ENCODERS, encode_png, encode_webp
 from tests.browser.chromium import chromium
 
 
@@ -47,17 +47,19 @@ def images():
     return {"noise": rng.integers(0, 256, (37, 29, 3), dtype=np.uint8), "smooth": smooth}
 
 
+@pytest.mark.parametrize("encoder", PNG_ENCODERS)  # ?png=fast's too
 @pytest.mark.parametrize("name", ["noise", "smooth"])
-def test_chromium_decodes_our_png_to_the_bit(page, name):
+def test_chromium_decodes_our_png_to_the_bit(page, name, encoder):
     pixels = images()[name]
-    assert np.array_equal(decoded(page, encode_png(pixels), "image/png", pixels.shape), pixels)
+    assert np.array_equal(decoded(page, encode_png(pixels, encoder), "image/png", pixels.shape), pixels)
 
 
-def test_chromium_decodes_a_render(page, renderer):
+@pytest.mark.parametrize("encoder", PNG_ENCODERS)
+def test_chromium_decodes_a_render(page, renderer, encoder):
     from server.scene.parse import parse_scene
 
     pixels = renderer.render(parse_scene({"width": 96, "height": 80, "msaa": 0})).pixels
-    assert np.array_equal(decoded(page, encode_png(pixels), "image/png", pixels.shape), pixels)
+    assert np.array_equal(decoded(page, encode_png(pixels, encoder), "image/png", pixels.shape), pixels)
 
 
 def test_chromium_decodes_lossless_webp_to_the_bit(page):
