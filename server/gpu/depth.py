@@ -3,8 +3,9 @@
 With glClipControl(GL_LOWER_LEFT, GL_ZERO_TO_ONE) and a projection that sends the near
 plane to depth 1 and the far plane to 0, float's dense exponents near 0 go to the far
 distances, where a 24-bit fixed-point buffer runs out (docs/numerics.md).  The few GL calls
-go through ctypes on the function pointers EGL hands out; the framebuffer is then wrapped
-with ``ctx.detect_framebuffer`` so the rest of the renderer uses it like any other.
+go through ctypes on the function pointers EGL hands out (the readback's too,
+server/gpu/readback.py); the framebuffer is then wrapped with ``ctx.detect_framebuffer`` so
+the rest of the renderer uses it like any other.
 """
 
 from __future__ import annotations
@@ -47,6 +48,9 @@ class _GL:
         self.attach = fn("glFramebufferRenderbuffer", None, _U, _U, _U, _U)
         self.status = fn("glCheckFramebufferStatus", _U, _U)
         self.clip_control = fn("glClipControl", None, _U, _U)
+        # The readback's (server/gpu/readback.py): what moderngl's read does not expose.
+        self.pixel_store = fn("glPixelStorei", None, _U, _I)
+        self.get_error = fn("glGetError", _U)
 
 
 @lru_cache(maxsize=1)

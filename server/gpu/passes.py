@@ -14,7 +14,8 @@ step a function of its own:
 4. :func:`outline_pass` (cel's inverted hull), :func:`mesh_pass`, :func:`skybox_pass`,
    inside the frame's clip convention (:meth:`Frame.clip`);
 5. :func:`end_frame`: the multisampled target resolved; :func:`read_back`: its pixels, the
-   coverage and the float image, averaged down from a supersampled target.
+   coverage and the float image, averaged down from a supersampled target, each read in the
+   image's row order straight into its own array (server/gpu/readback.py).
 
 The passes measure (covered pixels); what a measure means to a user (a warning) is the
 caller's to say (server/render/warnings.py).
@@ -33,6 +34,7 @@ from server.gpu.binding import ENVIRONMENT_UNIT, write_scene, write_student
 from server.gpu.depth import reversed_z_clip
 from server.gpu.limits import TargetSpec
 from server.gpu.meshes import GpuMesh
+from server.gpu.readback import read_image
 from server.gpu.resources import GPUResources, Targets
 from server.gpu.uniforms import scene_uniforms, write_uniforms
 from server.scene.schema import Scene
@@ -109,6 +111,7 @@ class Frame:
     supersample: int
     precision: str
     reversed_z: bool
+    invert_rows: bool  # the GL reads rows top-first (server/gpu/readback.py)
 
     def clip(self):
         """The clip-space depth convention the passes draw in (reversed Z: [0, 1])."""
@@ -132,7 +135,7 @@ def begin_frame(gpu: GPUResources, scene: Scene, samples: int, mirrored: bool = 
     far_depth, nearer = (0.0, ">") if reversed_z else (1.0, "<")
     targets.fbo.clear(r, g, b, 0.0, depth=far_depth)
     ctx.depth_func = nearer
-    return Frame(targets, width, height, ss, q.precision, reversed_z)
+    return Frame(targets, width, height, ss, q.precision, reversed_z, gpu.invert_rows)
 
 
 def outline_pass(gpu: GPUResources, scene: Scene, frame: Frame, program, uniforms: dict) -> None:
@@ -182,29 +185,30 @@ class Image:
 def read_back(frame: Frame) -> Image:
     targets, ss = frame.targets, frame.supersample
     source = targets.resolved if targets.resolved is not None else targets.fbo
-    linear = None
-    if frame.precision == "rgba8":
-        raw = source.read(components=4, alignment=1)
-        rgba = np.frombuffer(raw, dtype=np.uint8).reshape(frame.height, frame.width, 4)[::-1]
-        if ss > 1:
-            linear = box_average(rgba.astype(np.float32) / 255.0, ss)
-    else:
-        raw = source.read(components=4, alignment=1, dtype="f4")
-        linear = box_average(np.frombuffer(raw, dtype=np.float32).reshape(frame.height, frame.width, 4)[::-1], ss)
-    if linear is None:
-        # A copy, not ascontiguousarray: numpy calls a flipped 1-pixel-wide view contiguous
-        # and hands it on with its negative strides, which the PNG encoder refuses.
-        return Image(rgba[..., :3].copy(), rgba[..., 3], None, float(rgba[..., 3].sum(dtype=np.uint64)) / 255.0)
+    eight_bit = frame.precision == "rgba8"
+    rgb, alpha = read_image(source, frame.invert_rows, frame.height, frame.width, np.uint8 if eight_bit else np.float32)
+    if eight_bit and ss == 1:
+        return Image(rgb, alpha, None, float(alpha.sum(dtype=np.uint64)) / 255.0)
+    if eight_bit:
+        rgb, alpha = rgb.astype(np.float32) / 255.0, alpha.astype(np.float32) / 255.0
     # The shaders clamp, but blending of MSAA samples and the background may not.
-    linear = np.clip(linear, 0.0, 1.0)
-    pixels = np.round(linear[..., :3] * 255.0).astype(np.uint8)
-    alpha = linear[..., 3]
-    return Image(pixels, alpha, np.ascontiguousarray(linear[..., :3]), float(alpha.sum(dtype=np.float64)))
+    linear = np.clip(box_average(rgb, ss), 0.0, 1.0)
+    alpha = np.clip(box_average(alpha[..., None], ss)[..., 0], 0.0, 1.0)
+    pixels = np.round(linear * 255.0).astype(np.uint8)
+    return Image(pixels, alpha, linear, float(alpha.sum(dtype=np.float64)))
 
 
 def box_average(image: np.ndarray, s: int) -> np.ndarray:
-    """Average s×s blocks: the supersampled target down to the output size."""
+    """Average s×s blocks: the supersampled target down to the output size.
+
+    The s² slices summed in float64, 7× numpy's mean over the block axes at 1024²: the same
+    float32, since the sum of s² 8-bit or half-float values is exact in float64 in any order."""
     if s == 1:
         return image
     h, w, c = image.shape
-    return image.reshape(h // s, s, w // s, s, c).mean(axis=(1, 3), dtype=np.float64).astype(np.float32)
+    blocks = image.reshape(h // s, s, w // s, s, c)
+    total = blocks[:, 0, :, 0].astype(np.float64)
+    for i, j in ((i, j) for i in range(s) for j in range(s) if i or j):
+        total += blocks[:, i, :, j]
+    total /= s * s
+    return total.astype(np.float32)

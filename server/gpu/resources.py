@@ -37,6 +37,7 @@ from server.gpu.limits import TargetSpec, check_target, gl_limits, not_allocated
 from server.gpu.memory import GpuCache
 from server.gpu.meshes import GpuMesh, MeshCache
 from server.gpu.programs import ProgramCache
+from server.gpu.readback import probe
 from server.gpu.state import GLState
 from server.gpu.textures import TextureCache
 from server.lru import LRU, release
@@ -118,6 +119,8 @@ class GPUResources:
         self._skybox_vao: moderngl.VertexArray | None = None
         self._vaos: LRU[moderngl.VertexArray] = LRU(64, release)
         self._toon_luts: LRU[moderngl.Texture] = LRU(16, release)
+        # Whether this GL reads a target's rows top-first (server/gpu/readback.py).
+        self.invert_rows = probe(ctx)
         self.state.reset()
 
     @property
