@@ -55,20 +55,29 @@ def main(argv: list[str] | None = None) -> int:
     args = parser.parse_args(argv)
     settings = defaults.model_copy(update={"host": args.host, "port": args.port, "workers": args.workers})
 
+    from server.app import create_app
+
+    serve(create_app(settings), settings)
+    return 0
+
+
+def serve(app, settings, parser: str = "httptools", loop: str = "uvloop") -> None:
+    """Serve ``app`` on settings' host and port: uvicorn with httptools and uvloop, the
+    fastest stack that keeps every behaviour (docs/benchmarks.md, "The HTTP stack";
+    bench/http_stack.py passes the other parser and loop to compare).
+
+    The service logs each request itself (JSON, with its request id): no uvicorn access log.
+    Slow clients (server/http_timeouts.py): an idle keep-alive connection is closed after
+    keep_alive_s, a request head not complete within header_timeout_s ends the connection,
+    and a head over MAX_HEAD_BYTES is a JSON 431.  No limit_concurrency: it counts idle
+    connections, so a crowd of them would get everyone else a 503."""
     import uvicorn
 
-    from server.app import create_app
     from server.http_timeouts import MAX_HEAD_BYTES, http_protocol
 
-    # The service logs each request itself (JSON, with its request id): no uvicorn access log.
-    # Slow clients (server/http_timeouts.py): an idle keep-alive connection is closed after
-    # keep_alive_s, a request head not complete within header_timeout_s ends the connection,
-    # and a head over MAX_HEAD_BYTES is a JSON 431.  No limit_concurrency: it counts idle
-    # connections, so a crowd of them would get everyone else a 503.
-    uvicorn.run(create_app(settings), host=settings.host, port=settings.port, access_log=False, log_config=None,
-                http=http_protocol(settings.header_timeout_s), timeout_keep_alive=settings.keep_alive_s,
+    uvicorn.run(app, host=settings.host, port=settings.port, access_log=False, log_config=None, loop=loop,
+                http=http_protocol(settings.header_timeout_s, parser), timeout_keep_alive=settings.keep_alive_s,
                 h11_max_incomplete_event_size=MAX_HEAD_BYTES)
-    return 0
 
 
 if __name__ == "__main__":

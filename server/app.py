@@ -4,19 +4,17 @@ from __future__ import annotations
 
 import asyncio
 import contextlib
-import logging
-import time
-import uuid
 from contextlib import asynccontextmanager
 from pathlib import Path
 
-from fastapi import Depends, FastAPI, Request
+from fastapi import Depends, FastAPI
 from fastapi.openapi.docs import get_redoc_html, get_swagger_ui_html
 from fastapi.openapi.utils import get_openapi
 from fastapi.staticfiles import StaticFiles
 
 from server import __version__
 from server.api import assets, bake, batch, errors, grade, health, meta, render, shader, tradeoff
+from server.api.context import RequestContext
 from server.api.deadline import Deadline
 from server.api.openapi import AUTHENTICATED, document
 from server.api.openapi import errors as documented_errors
@@ -26,7 +24,7 @@ from server.auth.http import identify
 from server.auth.tokens import TokenStore
 from server.config import Settings, get_settings
 from server.jobs import make_jobs
-from server.logs import configure_logging, request_id_var
+from server.logs import configure_logging
 from server.metrics import Metrics
 from server.png_cache import PngCache
 from server.render_service import RenderService
@@ -35,7 +33,6 @@ from server.worker.pool import WorkerPool
 
 STATIC_DIR = Path(__file__).resolve().parents[1] / "static"
 EXAMPLES_DIR = Path(__file__).resolve().parents[1] / "docs" / "examples"
-access_log = logging.getLogger("shadeplay.access")
 API_DESCRIPTION = (
     "A headless shading service: a JSON scene in, an image out; grading, batches, assets, bakes and "
     "speed-accuracy sweeps. Every error, whatever its status, is the Error schema. docs/api.md says how to "
@@ -112,46 +109,18 @@ def create_app(settings: Settings | None = None) -> FastAPI:
     # does not parse stops the start; none when auth is off.
     app.state.tokens = TokenStore.open(settings) if settings.auth_mode != "off" else None
     errors.install(app)
-    # Inside request_context (added after it, so it wraps this): a 504 from here is logged
-    # and counted like any other answer.
+    # Deadline first, then RequestContext around it (the last added is the outermost): a
+    # 504 from Deadline is logged and counted like any other answer.  Both are plain ASGI
+    # (server/api/context.py says why).
     app.add_middleware(Deadline, settings=settings)
-
-    @app.middleware("http")
-    async def request_context(request: Request, call_next):
-        rid = (request.headers.get("x-request-id") or uuid.uuid4().hex)[:128]
-        request.state.request_id = rid
-        token = request_id_var.set(rid)
-        t0 = time.perf_counter()
-        try:
-            response = await call_next(request)
-        finally:
-            request_id_var.reset(token)
-        response.headers["X-Request-Id"] = rid
-        # The route template, not the path, keeps the label set small.
-        route = request.scope.get("route")
-        label = getattr(route, "path", None) or "unmatched"
-        metrics.requests.labels(request.method, label, str(response.status_code)).inc()
-        # The caller's name where a route resolved one (server/auth/http.py), never the token.
-        identity = getattr(request.state, "identity", None)
-        access_log.info(
-            "request",
-            extra={
-                "method": request.method,
-                "path": request.url.path,
-                "status": response.status_code,
-                "duration_ms": round((time.perf_counter() - t0) * 1e3, 3),
-                "request_id": rid,
-                "identity": identity.name if identity is not None else None,
-            },
-        )
-        return response
+    app.add_middleware(RequestContext, metrics=metrics)
 
     # Every /v1 route but the schema and the materials needs an identity; health.py's
     # /healthz and /metrics need an admin's (server/auth/http.py).
+    for module in (health, meta):
+        app.include_router(module.router)
     for module in (render, batch, shader, assets, bake, grade, tradeoff):
         app.include_router(module.router, dependencies=[Depends(identify)], responses=documented_errors(*AUTHENTICATED))
-    for module in (meta, health):
-        app.include_router(module.router)
 
     # FastAPI's self-hosting recipe: Swagger UI and ReDoc from static/vendor/ (built by
     # scripts/build-vendor.sh from npm, versions and licences beside them), no fonts from a CDN.

@@ -22,34 +22,58 @@ from server.logs import request_id_var
 log = logging.getLogger("shadeplay.api")
 
 
+class _Guard:
+    """The send of one request under its budget: whether its answer started, and whether it
+    was abandoned (a 504 sent in its place: what it sends later is dropped)."""
+
+    __slots__ = ("abandoned", "send", "started")
+
+    def __init__(self, send) -> None:
+        self.send, self.started, self.abandoned = send, False, False
+
+    async def __call__(self, message) -> None:
+        if self.abandoned:
+            return
+        if message["type"] == "http.response.start":
+            self.started = True
+        await self.send(message)
+
+
 class Deadline:
+    """The handler runs in the request's own task under a timer, which sends the 504 from a
+    task of its own if it fires first: a task and an ``asyncio.wait`` per request, as
+    before, cost 24–35 µs, the timer 5–7 µs (docs/benchmarks.md, "The HTTP stack").  So
+    the server's graceful shutdown waits for an abandoned handler as for any other."""
+
     def __init__(self, app, settings) -> None:
         self.app, self.settings = app, settings
-        self._abandoned: set[asyncio.Task] = set()
+        self._answering: set[asyncio.Task] = set()  # 504s being sent
 
     async def __call__(self, scope, receive, send) -> None:
         if scope["type"] != "http":
             return await self.app(scope, receive, send)
         budget = self.settings.budget_s(scope["path"])
-        state = {"started": False, "abandoned": False}
-
-        async def guarded_send(message) -> None:
-            if state["abandoned"]:
-                return
-            if message["type"] == "http.response.start":
-                state["started"] = True
-            await send(message)
-
-        task = asyncio.ensure_future(self.app(scope, receive, guarded_send))
+        guard = _Guard(send)
+        timer = asyncio.get_running_loop().call_later(budget, self._expired, guard, scope, budget)
         try:
-            done, _ = await asyncio.wait({task}, timeout=budget)
-        except asyncio.CancelledError:  # the client went away: the work still finishes
-            self._keep(task)
-            raise
-        if done or state["started"]:
-            return await task  # answered in time (or answering: let it finish)
-        state["abandoned"] = True
-        self._keep(task)
+            await self.app(scope, receive, guard)
+        except Exception:
+            if not guard.abandoned:
+                raise
+            # Its client has had the 504: nobody else would hear of this.
+            log.exception("an abandoned request's handler failed")
+        finally:
+            timer.cancel()
+
+    def _expired(self, guard: _Guard, scope, budget: float) -> None:
+        if guard.started:
+            return  # answering: let it finish
+        guard.abandoned = True
+        task = asyncio.ensure_future(self._answer_late(guard.send, scope, budget))
+        self._answering.add(task)
+        task.add_done_callback(self._answering.discard)
+
+    async def _answer_late(self, send, scope, budget: float) -> None:
         setting = "SHADEPLAY_LONG_REQUEST_TIMEOUT_S" if budget == self.settings.long_request_timeout_s else "SHADEPLAY_REQUEST_TIMEOUT_S"
         rid = request_id_var.get() or uuid.uuid4().hex
         log.warning("request past its budget of %g s: answered 504, its work goes on", budget,
@@ -63,14 +87,3 @@ class Deadline:
         await send({"type": "http.response.start", "status": 504,
                     "headers": [(b"content-type", b"application/json"), (b"content-length", str(len(body)).encode())]})
         await send({"type": "http.response.body", "body": body})
-
-    def _keep(self, task: asyncio.Task) -> None:
-        """Hold the abandoned handler until it ends, and log what it ended with."""
-        self._abandoned.add(task)
-
-        def ended(t: asyncio.Task) -> None:
-            self._abandoned.discard(t)
-            if not t.cancelled() and t.exception() is not None:
-                log.error("an abandoned request's handler failed", exc_info=t.exception())
-
-        task.add_done_callback(ended)

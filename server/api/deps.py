@@ -18,19 +18,19 @@ from server.worker.cpu import CpuPool
 from server.worker.pool import WorkerPool
 
 
-def get_pool(request: Request) -> WorkerPool:
+async def get_pool(request: Request) -> WorkerPool:
     pool = getattr(request.app.state, "pool", None)
     if pool is None:
         raise ShadeplayError("not_ready", "no render process is running yet", status=503, headers={"Retry-After": "1"})
     return pool
 
 
-def get_renderer(request: Request) -> RenderService:
-    get_pool(request)
+async def get_renderer(request: Request) -> RenderService:
+    await get_pool(request)
     return request.app.state.render_service
 
 
-def get_cpu(request: Request) -> CpuPool:
+async def get_cpu(request: Request) -> CpuPool:
     """The CPU pool for work that is not rendering (uploads, storing bakes)."""
     cpu = getattr(request.app.state, "cpu", None)
     if cpu is None:
@@ -38,11 +38,11 @@ def get_cpu(request: Request) -> CpuPool:
     return cpu
 
 
-def get_app_settings(request: Request) -> Settings:
+async def get_app_settings(request: Request) -> Settings:
     return request.app.state.settings
 
 
-def get_metrics(request: Request) -> Metrics:
+async def get_metrics(request: Request) -> Metrics:
     return request.app.state.metrics
 
 
@@ -63,7 +63,7 @@ async def within_budget(request: Request, identity: Annotated[Identity, Depends(
     return identity
 
 
-def get_jobs(request: Request) -> Jobs:
+async def get_jobs(request: Request) -> Jobs:
     """The job backend create_app chose (SQLite, or Redis with SHADEPLAY_REDIS_URL)."""
     return request.app.state.jobs
 
