@@ -5,9 +5,10 @@
 The default scene at side², MSAA 0, in rounds (each round runs every contender in turn,
 so that a shared machine's load falls on all of them alike):
 
-  service     POST /v1/render over HTTP (loopback, one keep-alive connection, http.client)
+  service     POST /v1/render over HTTP (loopback, one keep-alive connection, a raw socket)
               to `python -m server --workers 1`, PNG cache off: every request renders
   service 304 the same POST with If-None-Match: answered without a render
+  livez       GET /livez: the HTTP stack alone (no render process, no validation)
   inproc      the service's renderer in process: Renderer.render + encode_png
   floor       the naive floor (bench/floor.py): raw moderngl, the same mesh and GLSL, RGB
               readback, Pillow PNG at zlib level 1 with the default strategy
@@ -23,7 +24,6 @@ of one repeat at 64², without pyrender.
 from __future__ import annotations
 
 import argparse
-import http.client
 import json
 import re
 import statistics
@@ -35,6 +35,7 @@ from pathlib import Path
 
 from bench import SMOKE_HELP
 from bench.floor import run_floor
+from bench.http_stack import Connection, http_request
 from server.assets.library import Assets
 from server.assets.store import AssetStore
 from server.encode import encode_png
@@ -50,19 +51,26 @@ med = statistics.median
 RECONNECTS = [0]
 
 
-def post(conn: http.client.HTTPConnection, body: bytes, headers: dict | None = None) -> tuple[float, int, dict]:
-    t0 = time.perf_counter()
-    try:
-        conn.request("POST", "/v1/render", body, {"Content-Type": "application/json", **(headers or {})})
-        r = conn.getresponse()
-    except (BrokenPipeError, ConnectionResetError, http.client.RemoteDisconnected):
-        # The server closed an idle keep-alive connection (uvicorn: after 5 s): reopen, untimed.
-        RECONNECTS[0] += 1
-        conn.close()
-        return post(conn, body, headers)
-    r.read()
-    dt = (time.perf_counter() - t0) * 1e3
-    return dt, r.status, {k.lower(): v for k, v in r.getheaders()}
+class Client:
+    """One keep-alive connection through bench/http_stack.py's raw socket (prepared request
+    bytes, the answer read by its Content-Length: no client library in the figures),
+    reopened untimed when the server has closed it while idle (uvicorn: after 5 s)."""
+
+    def __init__(self, port: int) -> None:
+        self.port = port
+        self.conn = Connection(port)
+
+    def send(self, raw: bytes) -> tuple[float, int, dict]:
+        try:
+            return self.conn.request(raw)
+        except (BrokenPipeError, ConnectionError):
+            RECONNECTS[0] += 1
+            self.conn.close()
+            self.conn = Connection(self.port)
+            return self.conn.request(raw)
+
+    def close(self) -> None:
+        self.conn.close()
 
 
 def timings(header: str) -> dict[str, float]:
@@ -99,27 +107,32 @@ def main() -> None:
     renderer = Renderer(assets=assets)
     renderer.render(scene)
 
-    runs: dict[str, list[float]] = {k: [] for k in ("service", "service 304", "inproc", "floor", "floor+enc", "pyrender")}
+    runs: dict[str, list[float]] = {k: [] for k in ("service", "service 304", "livez", "inproc", "floor", "floor+enc", "pyrender")}
     phases: list[dict[str, float]] = []
     outside: list[float] = []
     server = LiveServer(workers=args.workers, png_cache_bytes="0", log_level="WARNING")
     try:
-        conn = http.client.HTTPConnection("127.0.0.1", server.port, timeout=60)
+        client = Client(server.port)
+        render, livez = http_request("POST", "/v1/render", raw), http_request("GET", "/livez")
         for _ in range(5):  # JIT the path in the render process, open the connection
-            _, status, headers = post(conn, raw)
-        etag = headers["etag"]
+            _, status, headers = client.send(render)
+        revalidate = http_request("POST", "/v1/render", raw, If_None_Match=headers["etag"])
         for _ in range(args.rounds):
             for _ in range(args.repeats):
-                dt, status, headers = post(conn, raw)
+                dt, status, headers = client.send(render)
                 assert status == 200
                 runs["service"].append(dt)
                 t = timings(headers["server-timing"])
                 phases.append(t)
                 outside.append(dt - t["total"])
             for _ in range(args.repeats):
-                dt, status, _ = post(conn, raw, {"If-None-Match": etag})
+                dt, status, _ = client.send(revalidate)
                 assert status == 304
                 runs["service 304"].append(dt)
+            for _ in range(args.repeats):
+                dt, status, _ = client.send(livez)
+                assert status == 200
+                runs["livez"].append(dt)
             for _ in range(args.repeats):
                 t0 = time.perf_counter()
                 encode_png(renderer.render(scene).pixels)
@@ -128,7 +141,7 @@ def main() -> None:
             runs["floor+enc"] += run_floor(scene, args.repeats, assets, encoder="service")[0]["total"]
             if not args.smoke:
                 runs["pyrender"] += pyrender_render(body, args.repeats)
-        conn.close()
+        client.close()
     finally:
         server.stop()
 
@@ -160,7 +173,9 @@ def markdown(report: dict) -> str:
         target("service ÷ pyrender render()", m["service"] / m["pyrender"], 0.35)
     target("service ÷ naive floor", m["service"] / m["floor"], 1.0)
     target("service ÷ in-process render + encode", m["service"] / m["inproc"], 1.1)
-    target("304", m["service 304"], 2.0, " ms")
+    target("304", m["service 304"], 1.0, " ms")
+    target("/livez", m["livez"], 0.5, " ms")
+    target("client − the server's total", hop["client − handler"], 1.5, " ms")
     lines += ["", "Hops of the service (medians of its Server-Timing, ms):", "",
               "| " + " | ".join(hop) + " |", "|" + "---:|" * len(hop),
               "| " + " | ".join(f"{v:.2f}" for v in hop.values()) + " |"]
