@@ -9,6 +9,7 @@ A student's compile or link error becomes a ``shader_compile_error`` naming stag
 from __future__ import annotations
 
 import re
+from dataclasses import replace
 from typing import Callable
 
 import moderngl
@@ -106,11 +107,31 @@ class ProgramCache:
         if program is not None:
             self.hits += 1
             return program, False
+        # A student's program as written first: its errors are the student's own, and a
+        # source that compiles only with the counts folded is refused as before.
+        written = replace(key, folded=()) if getattr(key, "folded", ()) else key
+        program = self._compile(written)
+        if written is not key and program_source(key) != program_source(written):
+            try:  # the counts as constants (server/shading/fold.py), where that compiles too
+                folded = self.ctx.program(vertex_shader=program_source(key)[0].source,
+                                          fragment_shader=program_source(key)[1].source)
+                program.release()
+                program = folded
+            except moderngl.Error:
+                pass  # folding broke it (a constant index out of bounds): the program as written
+        if custom:
+            self._custom.put(key, program)
+        else:
+            self._programs[key] = program
+        self.compiles += 1
+        return program, True
+
+    def _compile(self, key: ProgramKey) -> moderngl.Program:
         vertex, fragment = program_source(key)
         try:
-            program = self.ctx.program(vertex_shader=vertex.source, fragment_shader=fragment.source)
+            return self.ctx.program(vertex_shader=vertex.source, fragment_shader=fragment.source)
         except moderngl.Error as exc:
-            if not custom:
+            if not key.custom:
                 raise  # a built-in program that does not compile is our bug
             errors = parse_gl_errors(str(exc)) or [{"stage": "link", "line": None, "column": None, "message": str(exc)[-500:]}]
             students = {st: src for st in ("vertex", "fragment") if (src := key.custom_source(st)) is not None}
@@ -120,12 +141,6 @@ class ProgramCache:
             raise ShadeplayError(
                 "shader_compile_error", f"the shader does not compile: {where}: {first['message']}", errors=errors
             ) from None
-        if custom:
-            self._custom.put(key, program)
-        else:
-            self._programs[key] = program
-        self.compiles += 1
-        return program, True
 
     def __len__(self) -> int:
         return len(self._programs) + len(self._custom)

@@ -20,6 +20,7 @@ from server.config import Settings
 from server.shading.declarations import Version, parse, version_of
 from server.shading.dialects import DEFAULT, Dialect
 from server.shading.features import ProgramKey, Stage
+from server.shading.fold import fold
 
 GLSL_VERSION = "#version 410 core"
 _INCLUDE = re.compile(r"^[ \t]*#include\s*<([A-Za-z0-9_]+)>[ \t]*$")
@@ -135,7 +136,10 @@ def _dialect_vertex(key: ProgramKey) -> ComposedShader:
 def compose(key: ProgramKey, stage: Stage) -> ComposedShader:
     custom = key.custom_source(stage)
     if custom is not None:
-        return student_stage(custom, stage, key.dialect_entry)
+        # The light counts the scene fixes, as constants (server/shading/fold.py), for a
+        # dialect that is fed the service's names (the counts are among them).
+        d = key.dialect_entry
+        return student_stage(custom if d.own_uniforms_only else fold(custom, getattr(key, "folded", ())), stage, d)
     if stage == "vertex" and key.dialect_entry.supplies_vertex_stage:
         return _dialect_vertex(key)
     template = key.templates[0] if stage == "vertex" else key.templates[1]

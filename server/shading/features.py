@@ -21,6 +21,7 @@ from typing import Any, Callable, ClassVar, Literal, Mapping, Protocol, runtime_
 from server.scene.schema import Attenuation, DirectionalLight, PointLight, Scene, SpotLight, conventions_of
 from server.shading.dialects import DEFAULT as DEFAULT_DIALECT
 from server.shading.dialects import Dialect, dialect
+from server.shading.fold import Constants, constants_of
 
 Stage = Literal["vertex", "fragment"]
 Define = tuple[str, "str | None"]  # (name, value); None: ``#define NAME`` alone
@@ -206,6 +207,11 @@ class FeatureKey(_Slotted):
     # (no code), else "none" (exposure only), "srgb" or "aces".  The lighting then stays
     # unclamped until the transform.
     output: str = ""
+    # A student's light-count uniforms and the scene's counts, folded into the student's
+    # stages as constants (server/shading/fold.py: a loop to a constant bound runs 3× faster
+    # on llvmpipe).  Part of the key, as the source it compiles; left out of to_dict(), whose
+    # names are pinned for clients (the counts are there already).
+    folded: Constants = ()
 
     templates = ("mesh.vert", "mesh.frag")
     slots = SLOTS
@@ -249,10 +255,12 @@ class FeatureKey(_Slotted):
             spot_soft_edge=any(l.inner_cutoff_deg is not None for l in spots),
             falloff=bool(formed),
             output=_output_mode(scene),
+            folded=constants_of(scene),
         )
 
     def to_dict(self) -> dict:
         d = asdict(self)
+        del d["folded"]
         for stage in ("custom_vertex", "custom_fragment"):  # a digest, not the whole source
             if d[stage] is not None:
                 d[stage] = "sha256:" + hashlib.sha256(d[stage].encode()).hexdigest()

@@ -167,7 +167,7 @@ def test_the_skybox_resolves_the_output_slots_as_before():
 def test_the_keys_cover_every_value():
     for field, values in VALUES.items():
         assert {getattr(k, field) for k in KEYS} == set(values), field
-    assert set(VALUES) | set(BOOLS) == {f.name for f in fields(FeatureKey)} - {"custom_vertex", "custom_fragment", "dialect"}
+    assert set(VALUES) | set(BOOLS) == {f.name for f in fields(FeatureKey)} - {"custom_vertex", "custom_fragment", "dialect", "folded"}
 
 
 # --- the table against shaders/ --------------------------------------------------------------
