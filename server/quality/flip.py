@@ -14,6 +14,9 @@ for its submission's half and the combination.
 
 Kept as in the C++: the default 67 pixels per degree, edge-clamped borders, filters
 normalised as FLIP.h does, and the mean summed in float32 in row order.
+
+A port of NVIDIA's FLIP (flip_evaluator 1.7's FLIP.h), under its BSD-3-Clause licence:
+its copyright notice and licence are in server/quality/LICENSE-FLIP.txt.
 """
 
 from __future__ import annotations

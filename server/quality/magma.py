@@ -1,5 +1,6 @@
 """FLIP's magma colour map, the 256 entries of FLIP.h's MapMagma (NVIDIA, BSD-3-Clause;
-matplotlib's magma to six digits): the heatmap of a grade (server/quality/flip.py)."""
+matplotlib's magma to six digits): the heatmap of a grade (server/quality/flip.py).
+Its copyright notice and licence: server/quality/LICENSE-FLIP.txt."""
 
 MAGMA = (
     (0.001462, 0.000466, 0.013866), (0.002258, 0.001295, 0.018331), (0.003279, 0.002305, 0.023708), (0.004512, 0.003490, 0.029965),

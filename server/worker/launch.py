@@ -48,9 +48,9 @@ def render_process(conn: Connection, config: dict | None = None) -> None:
     # at once (/livez and the queue answer while a heavy render runs); alone, a render
     # runs as fast as before.
     os.nice(RENDER_NICENESS)
-    # FLIP (flip_evaluator) runs on OpenMP: one thread here, since grading runs pairs in
-    # parallel across the render processes; its default (a thread per core, spinning while
-    # it waits) measured 1.9× slower per FLIP on this loaded 2-core machine (334 against
-    # 180 ms at 256²).  Read when the library loads, on a grade's first comparison.
+    # One OpenMP/BLAS thread per render process: grading runs pairs in parallel across the
+    # render processes, and OpenMP's default (a thread per core, spinning while it waits)
+    # made flip_evaluator 1.9× slower per FLIP on this loaded 2-core machine.  FLIP is numpy
+    # now (server/quality/flip.py); the setting still holds numpy's and scipy's libraries.
     os.environ.setdefault("OMP_NUM_THREADS", "1")
     importlib.import_module(RENDER_PROCESS).serve(conn, config)
