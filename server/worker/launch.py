@@ -12,6 +12,8 @@ render side loads, GL included, loads under it), its priority and FLIP's threads
 
 from __future__ import annotations
 
+import ctypes
+import ctypes.util
 import importlib
 import os
 import resource
@@ -40,10 +42,35 @@ def _limit_memory(limit_mb: int | None) -> None:
     resource.setrlimit(resource.RLIMIT_DATA, (limit, limit))  # hard too: nothing here may raise it
 
 
+# glibc's mallopt parameters (malloc.h).
+M_TRIM_THRESHOLD, M_MMAP_THRESHOLD = -1, -3
+MMAP_THRESHOLD_BYTES = 32 * MiB
+TRIM_THRESHOLD_BYTES = 64 * MiB
+
+
+def _keep_freed_heap() -> bool:
+    """Blocks up to 32 MiB from the heap, and up to 64 MiB of freed heap kept, in place of
+    glibc's defaults (128 KiB blocks mmapped and unmapped again on free).
+
+    Why (issue 31, docs/benchmarks.md): every render allocates its image arrays afresh
+    (the readback's, the encoder's, a grade's metrics), and with the defaults each was a
+    new mapping whose pages the kernel faulted in again: the 512² readback took 1.65 ms in
+    a render process against 0.67 ms with this, and a class's grading 15 % longer.  The
+    price: a render process keeps up to 64 MiB of freed memory.  Not glibc (musl): nothing."""
+    name = ctypes.util.find_library("c")
+    try:
+        libc = ctypes.CDLL(name)
+        mallopt = libc.mallopt
+    except (OSError, AttributeError, TypeError):
+        return False
+    return bool(mallopt(M_MMAP_THRESHOLD, MMAP_THRESHOLD_BYTES)) and bool(mallopt(M_TRIM_THRESHOLD, TRIM_THRESHOLD_BYTES))
+
+
 def render_process(conn: Connection, config: dict | None = None) -> None:
     """The spawned child's target: limits, then the render side's loop over ``conn``."""
     config = config or {}
     _limit_memory(config.get("memory_limit_mb"))  # first: everything loads under it
+    _keep_freed_heap()
     # Below the web process: when renders take every core, the event loop still gets one
     # at once (/livez and the queue answer while a heavy render runs); alone, a render
     # runs as fast as before.
