@@ -19,8 +19,20 @@ and hangs"):
 * crashes: a job whose process dies is retried on another process up to ``crash_retries``
   more times, then a RenderFailed carrying ``attempts``; a job with a student shader is
   retried once, and dying twice is the shader's (422 shader_compiler_crashed);
-* hangs: each process is pinged as a job takes it; one that does not answer within
+* hangs: each idle process is pinged as a job takes it; one that does not answer within
   ``ping_timeout_s`` is replaced before the job is sent.
+
+Lookahead: while every process is busy and jobs wait, a process running a short job
+(estimated at most fair_share.SHORT_JOB_S) is offered once more, so that the next job in
+turn waits in its pipe and starts the moment the one ahead is answered, not after a round
+trip through the event loop; only while every job is the fair share's exempt local
+user's (SHADEPLAY_AUTH=off), since between identities a job in a pipe would be committed
+before its turn.  Measured (bench/throughput.py, 2 cores, 256²): 2 processes served 1.14x
+the renders a second (1.26x with LP_NUM_THREADS=1), 82-85% of the CPU bound instead of
+72%; at 512², 1.08x.  The process still runs one job at a time, in the order the pool
+handed them out (:class:`_Turn`), so nothing of a job leaves it otherwise; a job waiting
+behind one that failed or outlived its timeout never started: it is displaced to the next
+process in turn, not counted as an attempt.
 
 Jobs and replies are server/protocol.py's dataclasses.  The pool never imports the render
 side: each process is spawned on server/worker/launch.py's ``render_process``, which
@@ -39,6 +51,7 @@ import os
 import signal
 import threading
 import time
+from collections import Counter
 from concurrent.futures import ThreadPoolExecutor
 from dataclasses import dataclass, replace
 from typing import Any, NoReturn
@@ -56,7 +69,7 @@ from server.protocol import (
 )
 from server.scene.schema import Scene
 from server.worker.compiler_crash import compiler_crashed, job_sources
-from server.worker.fair_share import FairShare
+from server.worker.fair_share import SHORT_JOB_S, FairShare
 from server.worker.launch import render_process
 
 log = logging.getLogger("shadeplay.pool")
@@ -95,7 +108,33 @@ class _Died(Exception):
     """A render process that died during a job (EOF on its pipe)."""
 
 
+class _Displaced(Exception):
+    """A job waiting in a process's pipe behind one that ended without a sound reply (the
+    process is being replaced): it never started there."""
+
+
+class _Turn:
+    """One job's place in its process's pipe.  Made on the event loop as the job is handed
+    out, so that jobs are sent, and their replies read, in that order; set by the job's own
+    thread."""
+
+    def __init__(self, ahead: _Turn | None, cost_s: float) -> None:
+        self.ahead, self.cost_s = ahead, cost_s  # ahead: the job before it, still in the process
+        self.sent = threading.Event()  # the job is in the pipe, or it never will be
+        self.done = threading.Event()  # its reply has been read, or none will be
+        self.sound = False  # (set before done) its reply came, and the process takes the next
+        self.started: float | None = None  # when the process could start it (the one ahead answered)
+        self.counted: bool | None = None  # the event loop's: in a pipe (False), in flight (True), over
+
+
 class _Worker:
+    # The event loop's own accounting (class defaults: test_pool.py makes bare workers):
+    # the last job handed to it, the jobs handed to it and not yet over (1, or 2 with one
+    # waiting in its pipe), and its places in the fair share's idle queue.
+    turn: _Turn | None = None
+    handed = 0
+    offered = 0
+
     def __init__(self, index: int, config: dict) -> None:
         self.index = index
         self.conn, child = _MP.Pipe(duplex=True)
@@ -156,11 +195,55 @@ class _Worker:
         except (EOFError, OSError):
             raise _Gone from None
 
-    def call(self, job: Job, timeout: float, ping_s: float | None = None) -> Done | Failed:
-        """The job's reply; ``ping_s``: first a ping, so that a hung process never gets it."""
-        if ping_s is not None:
-            self.ping(ping_s)
-        self._send(job)
+    def reserve(self, cost_s: float) -> _Turn:
+        """The next job's place (on the event loop, as the job is handed out): behind the
+        last one handed out unless that one was answered soundly (one that failed leaves
+        the process to be replaced: the next job is displaced)."""
+        last = self.turn
+        idle = last is None or (last.done.is_set() and last.sound)
+        self.turn = _Turn(None if idle else last, cost_s)
+        return self.turn
+
+    def call(self, job: Job, timeout: float, ping_s: float | None = None, turn: _Turn | None = None) -> Done | Failed:
+        """The job's reply; ``ping_s``: first a ping when the process is idle, so that a hung
+        process never gets it (one with a job ahead has that job's timeout); ``turn``: its
+        place (:meth:`reserve`), else the process's next."""
+        turn = turn or self.reserve(0.0)
+        try:
+            return self._take(job, timeout, ping_s, turn)
+        finally:
+            turn.sent.set()
+            turn.done.set()
+
+    def _take(self, job: Job, timeout: float, ping_s: float | None, turn: _Turn) -> Done | Failed:
+        ahead = turn.ahead
+        if ahead is not None:
+            ahead.sent.wait()  # sent in turn: the replies come back in that order
+            if ahead.done.is_set():
+                if not ahead.sound:
+                    raise _Displaced
+                ahead = None  # answered already: the process is idle
+        if ahead is None:
+            if ping_s is not None:
+                self.ping(ping_s)
+            self._send(job)
+        else:
+            try:
+                self._send(job)
+            except (_Gone, OSError):
+                ahead.done.wait()  # the one ahead found the process dead, or is being killed with it
+                raise _Displaced from None
+        turn.sent.set()
+        if ahead is not None:
+            ahead.done.wait()
+            if not ahead.sound:
+                raise _Displaced
+        turn.started = time.perf_counter()
+        reply = self._reply(timeout)
+        turn.sound = not (isinstance(reply, Failed) and reply.replace)
+        return reply
+
+    def _reply(self, timeout: float) -> Done | Failed:
         self.peak_data, self.killed_for = 0, None
         self.job += 1
         self.busy = True
@@ -270,7 +353,8 @@ class WorkerPool:
         self.ping_timeout_s = ping_timeout_s
         self.memory_limit_mb: int | None = self.config.get("memory_limit_mb")
         self.metrics = metrics or Metrics()
-        self._executor = ThreadPoolExecutor(max_workers=size + 2, thread_name_prefix="shadeplay-pool")
+        # A thread per job a process holds (two with lookahead), and two for starts.
+        self._executor = ThreadPoolExecutor(max_workers=2 * size + 2, thread_name_prefix="shadeplay-pool")
         # The idle processes and the identities' queues; None until start().
         self._idle: FairShare[_Worker] | None = None
         self._fair_limits = {"max_waiting": max_waiting, "budget_s": budget_s}
@@ -286,6 +370,9 @@ class WorkerPool:
         self.gl_info: dict | None = None
         self.restarts = 0
         self.rendered = 0  # renders completed, warm-ups included (calibrations not)
+        self.lookaheads = 0  # jobs handed to a process while it ran the one ahead
+        self._asking: Counter[str] = Counter()  # the identities with a job here now (_lookahead)
+        self._in_pipes = 0  # jobs handed to a busy process that have not started
         self.last_start_s: float | None = None
         self._job_s = 0.05  # moving average of one job, for Retry-After
 
@@ -297,8 +384,9 @@ class WorkerPool:
 
     @property
     def waiting(self) -> int:
-        """Jobs waiting for a render process, every identity's."""
-        return self._idle.waiting() if self._idle is not None else 0
+        """Jobs waiting for a render process, every identity's: in the fair share's queues
+        and in busy processes' pipes (the lookahead), so that SHADEPLAY_MAX_QUEUE bounds both."""
+        return self._idle.waiting() + self._in_pipes if self._idle is not None else 0
 
     @property
     def fair_share(self) -> FairShare | None:
@@ -346,7 +434,7 @@ class WorkerPool:
         self.metrics.worker_start.observe(self.last_start_s)
         self.gl_info = info
         self.rendered += 1
-        self._idle.put(worker)
+        self._offer(worker)
         self._set_ready()
 
     def _set_ready(self) -> None:
@@ -365,7 +453,49 @@ class WorkerPool:
                 await asyncio.sleep(delay)
                 delay = min(2 * delay, 30.0)
 
+    def _offer(self, worker: _Worker) -> None:
+        worker.offered += 1
+        self._idle.put(worker)
+
+    def _lookahead(self, worker: _Worker, arriving: bool = False) -> bool:
+        """Whether the next job may wait in ``worker``'s pipe: it runs one short job, no
+        process is idle, and a job waits or one is ``arriving`` (so a long job never holds
+        one back, and an idle process always goes first).  Only while every identity with a
+        job here is exempt from the fair share (SHADEPLAY_AUTH=off's local user): a job in
+        a pipe is committed to its turn, so between identities it would take the place a
+        later identity's job gets now (the share's turns and waiting limits, unchanged)."""
+        fair = self._idle
+        if not (worker.offered == 0 and worker.handed == 1 and worker.turn is not None
+                and worker.turn.cost_s <= SHORT_JOB_S and fair.idle == 0 and (arriving or fair.waiting() > 0)):
+            return False
+        return all(name in fair.exempt for name in self._asking)
+
+    def _release(self, worker: _Worker) -> None:
+        """A job of ``worker``'s is over and the process stays: offered again when idle, or
+        for the lookahead behind the job that now runs."""
+        worker.handed -= 1
+        if worker.handed == 1 and worker.turn is not None and worker.turn.counted is False:
+            self._counted(worker.turn, True)  # the job in its pipe runs now
+        if (worker.offered == 0 and worker.handed == 0) or self._lookahead(worker):
+            self._offer(worker)
+
+    def _counted(self, turn: _Turn, state: bool | None) -> None:
+        """A job's place in the gauges: False waiting in a pipe (queue depth), True on its
+        process (in flight), None over."""
+        if turn.counted is False:
+            self._in_pipes -= 1
+        elif turn.counted:
+            self.metrics.in_flight.dec()
+        turn.counted = state
+        if state is False:
+            self._in_pipes += 1
+        elif state:
+            self.metrics.in_flight.inc()
+        self.metrics.queue_depth.set(self.waiting)
+
     def _replace(self, worker: _Worker, reason: str) -> None:
+        if worker not in self._workers:
+            return  # replaced already (a job behind the one that failed found it too)
         self._workers.discard(worker)
         worker.kill()
         self.restarts += 1
@@ -400,14 +530,23 @@ class WorkerPool:
         """The next idle render process that is alive, in ``who``'s turn (a dead one is
         replaced on the way)."""
         self.metrics.queue_depth.set(self.waiting + 1)
+        if self._idle.idle == 0:  # every process busy: this job may wait in one's pipe
+            ahead = next((w for w in list(self._workers) if self._lookahead(w, arriving=True)), None)
+            if ahead is not None:
+                self._offer(ahead)
         try:
-            worker = await self._idle.get(who, cost_s)
-            while not worker.process.is_alive():  # died while idle: replace it, take the next
-                log.error("render process %d died while idle", worker.index)
-                self._idle.ended(who, cost_s, 0.0)
-                self._replace(worker, "crash")
+            while True:
                 worker = await self._idle.get(who, cost_s)
-            return worker
+                worker.offered -= 1
+                if worker in self._workers and (worker.handed > 0 or worker.process.is_alive()):
+                    worker.handed += 1
+                    return worker
+                # Replaced since it was offered (a lookahead place), or died while idle:
+                # replaced here; either way the next one in turn.
+                self._idle.ended(who, cost_s, 0.0)
+                if worker in self._workers:
+                    log.error("render process %d died while idle", worker.index)
+                    self._replace(worker, "crash")
         finally:
             self.metrics.queue_depth.set(self.waiting)
 
@@ -441,17 +580,26 @@ class WorkerPool:
         loop = asyncio.get_running_loop()
         while True:
             worker = await self._next_idle(who, cost_s)
-            t1 = time.perf_counter()
-            held = lambda: time.perf_counter() - t1
-            self.metrics.in_flight.inc()
+            turn = worker.reserve(cost_s)
+            self.lookaheads += turn.ahead is not None
+            if self._lookahead(worker):
+                self._offer(worker)
+            # The seconds it held the process: from when the process could start it.
+            held = lambda turn=turn: time.perf_counter() - (turn.started or time.perf_counter())
+            self._counted(turn, turn.ahead is None)
             worker.wake = self._watchdog.wake if self._watchdog is not None else None
-            call = loop.run_in_executor(self._executor, worker.call, job, timeout_s, self.ping_timeout_s)
+            call = loop.run_in_executor(self._executor, worker.call, job, timeout_s, self.ping_timeout_s, turn)
             try:
                 # Shielded: a request cancelled at its deadline leaves the job to finish
                 # (its process then goes back to the idle queue, see _settle).
                 reply = await asyncio.shield(call)
                 self._idle.ended(who, cost_s, held())
-                return reply, worker, t1
+                return reply, worker, turn.started
+            except _Displaced:
+                # Behind a job that failed on this process: the job never started, and the
+                # process is replaced for the one ahead, by that job's own handling.
+                self._idle.ended(who, cost_s, 0.0)
+                worker.handed -= 1
             except _Gone:
                 # Dead before the job reached it (is_alive() can miss a just-killed one):
                 # the job never started, so the next process takes it.
@@ -477,7 +625,7 @@ class WorkerPool:
                 self._idle.ended(who, cost_s, held())
                 raise _Died(worker) from None
             except asyncio.CancelledError:
-                call.add_done_callback(lambda done, w=worker: self._settle(w, done, who, cost_s, t1))
+                call.add_done_callback(lambda done, w=worker, t=turn: self._settle(w, done, who, cost_s, t))
                 raise
             except BaseException:
                 # Anything else (a reply that would not unpickle, say): the process's state
@@ -486,13 +634,15 @@ class WorkerPool:
                 self._replace(worker, "lost")
                 raise
             finally:
-                self.metrics.in_flight.dec()
+                self._counted(turn, None)
 
-    def _settle(self, worker: _Worker, done: asyncio.Future, who: str, cost_s: float, t1: float) -> None:
+    def _settle(self, worker: _Worker, done: asyncio.Future, who: str, cost_s: float, turn: _Turn) -> None:
         """A job whose request was cancelled has ended: its time is ``who``'s, and its process
         is idle again if the job ended as jobs do, else replaced."""
-        self._idle.ended(who, cost_s, time.perf_counter() - t1)
-        if done.cancelled() or done.exception() is not None:
+        self._idle.ended(who, cost_s, time.perf_counter() - turn.started if turn.started else 0.0)
+        if not done.cancelled() and isinstance(done.exception(), _Displaced):
+            worker.handed -= 1  # never started: the process is replaced for the job ahead
+        elif done.cancelled() or done.exception() is not None:
             self._replace(worker, "lost")
         elif self._closing:
             worker.kill()
@@ -501,7 +651,7 @@ class WorkerPool:
             if isinstance(reply, Failed) and reply.replace:
                 self._replace(worker, "unsound")
             else:
-                self._idle.put(worker)
+                self._release(worker)
 
     def _died_of_memory(self, worker: _Worker) -> bool:
         """Whether a process that died during a job ran out of memory: killed by the
@@ -515,9 +665,17 @@ class WorkerPool:
         the hand-off to the reply, and the attempts it took.  A ``Failed`` reply is
         raised here, as the project error or RenderFailed; so is a job whose processes died
         (see the module's docstring)."""
-        timeout_s = timeout_s or self.render_timeout_s
         identity = asking.get()
         who = identity.name if identity is not None else "local"
+        self._asking[who] += 1
+        try:
+            return await self._call_as(who, job, timeout_s or self.render_timeout_s)
+        finally:
+            self._asking[who] -= 1
+            if not self._asking[who]:
+                del self._asking[who]
+
+    async def _call_as(self, who: str, job: Job, timeout_s: float) -> tuple[Done, float, float, int]:
         self._refuse_if_full(who)
         sources = job_sources(job)
         crasher = _sources_key(sources) if sources else None
@@ -558,7 +716,7 @@ class WorkerPool:
             log.warning("render process %d asked to be replaced after a failed job (%s)", worker.index, reply.type)
             self._replace(worker, "memory" if reply.type == "render_memory_exceeded" else "unsound")
         else:
-            self._idle.put(worker)
+            self._release(worker)
         if isinstance(reply, Failed):
             _raise(reply, attempts)
         return reply, (t1 - t0) * 1e3, (t2 - t1) * 1e3, attempts
@@ -613,18 +771,21 @@ class WorkerPool:
         self._closing = True
         loop = asyncio.get_running_loop()
         deadline = time.monotonic() + self.render_timeout_s
-        stopped = 0
-        while stopped < len(self._workers) and time.monotonic() < deadline:
+        stopped: set[_Worker] = set()
+        while len(stopped) < len(self._workers) and time.monotonic() < deadline:
             try:
                 worker = await asyncio.wait_for(self._idle.get("", 0.0, exempt=True),
                                                 timeout=max(0.01, deadline - time.monotonic()))
             except asyncio.TimeoutError:
                 break
+            worker.offered -= 1
+            if worker.handed > 0 or worker in stopped or worker not in self._workers:
+                continue  # a lookahead place: offered again once its job is over
             try:
                 worker.conn.send(Stop())
             except OSError:
                 pass
-            stopped += 1
+            stopped.add(worker)
         for worker in list(self._workers):
             await loop.run_in_executor(self._executor, worker.process.join, 5)
             worker.kill()

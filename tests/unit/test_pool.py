@@ -1,19 +1,22 @@
 """The worker pool's hand-off: a job sent to a render process that has already died never
 started, so it is told apart from one that died during the job; a process that does not
-answer a ping never gets the job.  And, without GL, the pieces of the pool's limits: the
+answer a ping never gets the job; a job handed to a busy process (the lookahead) is in its
+pipe before the one ahead is answered, gets its own reply, and is displaced, never sent
+again there, when the one ahead fails.  And, without GL, the pieces of the pool's limits: the
 line a compiler crash points at, the attempts a failure carries."""
 
 from __future__ import annotations
 
 import multiprocessing as mp
+from concurrent.futures import ThreadPoolExecutor
 
 import pytest
 
 from server.errors import RenderFailed
-from server.protocol import Bake, GradePair, Ping, Render, memory_exceeded
+from server.protocol import Bake, Done, Failed, GradePair, Ping, Render, memory_exceeded
 from server.scene.schema import Scene
 from server.worker.compiler_crash import busiest_line, compiler_crashed, job_sources
-from server.worker.pool import _Gone, _Hung, _numbered, _Worker
+from server.worker.pool import _Displaced, _Gone, _Hung, _numbered, _Worker
 
 
 def _worker():
@@ -41,6 +44,64 @@ def test_a_ping_to_a_dead_process_is_gone():
     peer.close()
     with pytest.raises(_Gone):
         worker.ping(1.0)
+
+
+def _two_in_the_pipe(timeout: float = 30.0):
+    """Two jobs handed to one process in turn, each on a thread of its own, as the pool
+    does: (worker, peer, the two calls' futures, the jobs)."""
+    worker, peer = _worker()
+    worker.job, worker.busy, worker.wake = 0, False, None  # what the watchdog reads
+    first, second = worker.reserve(0.01), worker.reserve(0.01)
+    assert second.ahead is first
+    jobs = Render(Scene.model_validate({"width": 8})), Render(Scene.model_validate({"width": 9}))
+    threads = ThreadPoolExecutor(2)
+    calls = [threads.submit(worker.call, job, timeout, None, turn) for job, turn in zip(jobs, (first, second))]
+    threads.shutdown(wait=False)
+    return worker, peer, calls, jobs
+
+
+def _received(peer):
+    assert peer.poll(30), "nothing was sent"
+    return peer.recv()
+
+
+def test_a_job_behind_another_is_sent_at_once_and_gets_its_own_reply():
+    _, peer, calls, jobs = _two_in_the_pipe()
+    # Both in the pipe before either is answered, in the order they were handed out.
+    assert _received(peer) == jobs[0] and _received(peer) == jobs[1]
+    peer.send(Done("first", 1.0))
+    peer.send(Done("second", 2.0))
+    assert calls[0].result(30).result == "first" and calls[1].result(30).result == "second"
+
+
+def test_a_job_behind_one_that_outlived_its_timeout_is_displaced():
+    _, _peer, calls, _ = _two_in_the_pipe(timeout=0.2)  # the peer (kept open) never answers: a hung job
+    with pytest.raises(TimeoutError):
+        calls[0].result(30)
+    with pytest.raises(_Displaced):  # never started there: the pool hands it to another process
+        calls[1].result(30)
+
+
+def test_a_job_behind_a_failure_that_asks_for_a_new_process_is_displaced():
+    worker, peer, calls, jobs = _two_in_the_pipe()
+    assert _received(peer) == jobs[0]
+    peer.send(Failed("render_memory_exceeded", "out of memory", replace=True))
+    assert calls[0].result(30).replace
+    with pytest.raises(_Displaced):
+        calls[1].result(30)
+    # And the next job handed to it is displaced at once: the process is being replaced.
+    with pytest.raises(_Displaced):
+        worker.call(jobs[0], 1.0, None, worker.reserve(0.01))
+
+
+def test_a_job_behind_a_sound_reply_runs_after_it():
+    worker, peer, calls, jobs = _two_in_the_pipe()
+    assert _received(peer) == jobs[0] and _received(peer) == jobs[1]
+    peer.send(Failed("validation_error", "a project error: the process is sound"))
+    assert not calls[0].result(30).replace
+    peer.send(Done("second", 2.0))
+    assert calls[1].result(30).result == "second"
+    assert worker.reserve(0.01).ahead is None  # both answered: the process is idle again
 
 
 def test_the_busiest_line_is_the_one_with_most_operators_comments_aside():
