@@ -13,10 +13,13 @@ export class ApiError extends Error {
 }
 
 // An error response's body (one that is not JSON, say from a proxy, becomes an "http_error").
-async function errorBody(response) {
+// A request aborted while its error body arrives ends as the signal's AbortError, whatever
+// the read threw, not as an "http_error" (the live preview ignores only AbortErrors).
+async function errorBody(response, signal) {
   try {
     return await response.json();
   } catch {
+    if (signal && signal.aborted) throw signal.reason;
     return { type: "http_error", message: `HTTP ${response.status}` };
   }
 }
@@ -29,7 +32,7 @@ async function send(path, init = {}) {
     const { init: authorized, token } = withToken(init);
     const response = await fetch(path, authorized);
     if (response.ok) return response;
-    const body = await errorBody(response);
+    const body = await errorBody(response, init.signal);
     const error = new ApiError(body, response.status);
     if (response.status !== 401 || body.type !== "unauthorized") throw error;
     await tokenNeeded({ sent: token, response, message: body.message, error, signal: init.signal });

@@ -165,3 +165,28 @@ def test_auth_off_never_asks_nor_sends_a_header(browser, server):
     assert not page.is_visible("#sign-out")
     assert page.errors == []
     page.context.close()
+
+
+def test_a_request_aborted_while_its_401_body_arrives_ends_as_an_abort(browser, required):
+    """The live preview aborts a superseded render at any moment, and ignores only an
+    AbortError.  Here the abort lands after the 401's head and before its body is read, and
+    the body's stream errors (Chromium rejects that read with a TypeError; a CI run caught
+    the real race, where the request ended as an "http_error" ApiError, name "Error")."""
+    page = tab(browser, required)
+    page.wait_for_function(ASKING)
+    how = page.evaluate("""() => import('/api.js').then((api) => {
+        const abort = new AbortController();
+        const fetch0 = window.fetch;
+        window.fetch = async (path, init) => {
+            // A 401 whose body never arrives: the abort errors its stream.
+            const body = new ReadableStream({ start(c) {
+                init.signal.addEventListener('abort', () => c.error(init.signal.reason), { once: true });
+            } });
+            queueMicrotask(() => abort.abort());
+            return new Response(body, { status: 401, headers: { 'Content-Type': 'application/json' } });
+        };
+        return api.postJson('/v1/render', {width: 16, height: 16}, abort.signal)
+            .then(() => 'sent', (e) => e.name).finally(() => { window.fetch = fetch0; });
+    })""")
+    assert how == "AbortError"
+    page.context.close()
