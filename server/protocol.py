@@ -72,7 +72,7 @@ class GradePair(Job):
     metric: str
     threshold: float
     tolerance: int
-    debug: dict | None = None  # test-only: {"crash": True} kills the process grading it
+    debug: dict | None = None  # test-only: {"crash": True} kills the process grading it; {"sleep_s": s} sleeps first
     images: bool = False
 
     def scenes(self) -> tuple[Scene, ...]:

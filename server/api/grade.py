@@ -23,15 +23,26 @@ SCORES = ("flip", "psnr", "max_abs", "over_tolerance_pct", "ssim", "worst_pixel"
 
 
 def crash_hook(request: Request, settings) -> dict | None:
-    """X-Shadeplay-Test-Crash-Scenes: 0,2 kills the render process that grades those scenes'
-    pairs; honoured only with SHADEPLAY_TEST_HOOKS (tests of "a crash is never a grade")."""
-    raw = request.headers.get("x-shadeplay-test-crash-scenes")
-    if not settings.test_hooks or raw is None:
+    """Test hooks of a grade, honoured only with SHADEPLAY_TEST_HOOKS: X-Shadeplay-Test-Crash-Scenes:
+    0,2 kills the render process that grades those scenes' pairs (tests of "a crash is never
+    a grade"); X-Shadeplay-Test-Sleep-S makes each pair's render process sleep that long first
+    (a grade that is surely still running when a test acts on it)."""
+    if not settings.test_hooks:
         return None
-    try:
-        return {"crash_scenes": sorted({int(p) for p in raw.split(",") if p.strip()})}
-    except ValueError:
-        raise ShadeplayError("validation_error", "X-Shadeplay-Test-Crash-Scenes is a list of scene indices: 0,2") from None
+    debug = {}
+    raw = request.headers.get("x-shadeplay-test-crash-scenes")
+    if raw is not None:
+        try:
+            debug["crash_scenes"] = sorted({int(p) for p in raw.split(",") if p.strip()})
+        except ValueError:
+            raise ShadeplayError("validation_error", "X-Shadeplay-Test-Crash-Scenes is a list of scene indices: 0,2") from None
+    raw = request.headers.get("x-shadeplay-test-sleep-s")
+    if raw is not None:
+        try:
+            debug["sleep_s"] = min(float(raw), 60.0)
+        except ValueError:
+            raise ShadeplayError("validation_error", "X-Shadeplay-Test-Sleep-S is not a number") from None
+    return debug or None
 
 
 @router.post(

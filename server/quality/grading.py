@@ -131,6 +131,7 @@ async def grade(
     ref_spec = request["reference"]
     include_images = bool(request.get("include_images"))
     crash_scenes = set((request.get("debug") or {}).get("crash_scenes") or ())
+    sleep_s = (request.get("debug") or {}).get("sleep_s")
     rules = [scoring(request, i) for i in range(len(request["scenes"]))]
     # References through the PNG cache, where the grader has one (and the cache may hold
     # anything: else the PNG would only cost a job and a trip); 16-bit PNGs are not the
@@ -173,6 +174,8 @@ async def grade(
         if index in crash_scenes:
             # Test hook (SHADEPLAY_TEST_HOOKS only): the render process grading it is killed.
             pair["debug"] = {"crash": True}
+        if sleep_s:
+            pair.setdefault("debug", {})["sleep_s"] = sleep_s  # test hook: the pair's process sleeps first
         entries.append(key)
 
     gate = asyncio.Semaphore(concurrency)

@@ -87,6 +87,9 @@ class PngPairs:
 
     async def grade_pair(self, pair: dict) -> dict:
         job = GradePair(**pair)
+        if job.debug and job.debug.get("sleep_s"):
+            # Test hook (sent only with SHADEPLAY_TEST_HOOKS), as a render process's pair sleeps.
+            await asyncio.sleep(float(job.debug["sleep_s"]))
         images: dict[str, Any] = {}
 
         async def pixels(side: str, spec) -> None:

@@ -90,7 +90,7 @@ class _Context:
 def _test_hooks(job: Job) -> None:
     """Test-only hooks; the web process sends them only when SHADEPLAY_TEST_HOOKS is on.  A
     render's "crash": True dies on every attempt, N on the first N (the pool adds
-    "attempt"); "sleep_s" sleeps first.  A grade pair's "crash" dies."""
+    "attempt"); "sleep_s" sleeps first.  A grade pair's "crash" dies; its "sleep_s" sleeps first."""
     debug = getattr(job, "debug", None)
     if not debug:
         return
@@ -98,6 +98,8 @@ def _test_hooks(job: Job) -> None:
     if isinstance(job, GradePair):
         if crash:
             os.kill(os.getpid(), signal.SIGKILL)
+        if debug.get("sleep_s"):
+            time.sleep(float(debug["sleep_s"]))
         return
     if crash is True or (crash and debug.get("attempt", 1) <= crash):
         os.kill(os.getpid(), signal.SIGKILL)
