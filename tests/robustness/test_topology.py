@@ -43,6 +43,7 @@ from tests.robustness.servers import (
 
 FAIL_TIMEOUT_S = 10  # the server lines' fail_timeout in the templated nginx.conf
 SLOW_S = 1.5         # a slow render's test-hook sleep: keeps requests in flight on both replicas
+GRADE_SLEEP_S = 0.25  # each grade pair's test-hook sleep: a grade runs for a second or more (4 pairs)
 # A killed worker's job is handed back within its claim's TTL and the next reap, then runs
 # again (a grade here takes a few seconds): generous bounds, derived from those settings.
 RECOVERY_S = CLAIM_TTL_S + REAP_S + 60
@@ -111,14 +112,17 @@ def _loop(load: Load, kind: str, method: str, path: str, limit: int, **kw) -> No
             load.send(client, kind, method, path, **kw)
 
 
-def _grades(load: Load, limit: int) -> None:
-    """Async grades one after the other: create one, poll it (GET, through nginx) until it
-    has finished, then the next; so that a grade is always running on some worker."""
+def _grades(load: Load) -> None:
+    """Async grades one after the other until the load stops: create one, poll it (GET,
+    through nginx) until it has finished, then the next; so that a grade is always running
+    on some worker.  Each pair's render process sleeps GRADE_SLEEP_S first (the test hook),
+    so a grade runs for a second or more however fast grading gets, and a worker seen grading is
+    still grading when it is killed (once, when grades took milliseconds, 40 of them ended
+    before a kill's moment came)."""
+    slow = {"X-Shadeplay-Test-Sleep-S": str(GRADE_SLEEP_S)}
     with httpx.Client(timeout=SETTINGS.budget_s("/v1/grade") + 30) as client:
-        for _ in range(limit):
-            if load.stop.is_set():
-                return
-            job = load.send(client, "grade", "POST", "/v1/grade", json=GRADE).job
+        while not load.stop.is_set():
+            job = load.send(client, "grade", "POST", "/v1/grade", json=GRADE, headers=slow).job
             while job and not load.stop.is_set():
                 poll = load.send(client, "poll", "GET", f"/v1/jobs/{job}")
                 if poll.status == 200 and poll.job_status in ("done", "failed"):
@@ -175,6 +179,20 @@ def _answers(url: str) -> bool:
         return False
 
 
+def _access_log_naming(nginx: Nginx, rids) -> list[str]:
+    """nginx's access log once it has a line for each of these request ids.  nginx writes a
+    request's line after the answer's last byte, so a client that has its answer may read
+    the log a moment before the line is there (a loaded CI machine did)."""
+    rids = set(rids)
+
+    def logged() -> list[str] | None:
+        lines = nginx.access_log()
+        seen = {m.group(1) for line in lines if (m := re.search(r" rid=(\w+)$", line))}
+        return lines if rids <= seen else None
+
+    return wait_until(logged, 30, "nginx's access log naming every request", poll=0.05)
+
+
 def bearer(token: str) -> dict[str, str]:
     return {"Authorization": f"Bearer {token}"}
 
@@ -224,7 +242,7 @@ def test_nginx_passes_the_bearer_token_and_the_services_refusals(topology):
                     if status == 401:
                         assert body["loc"] == ["header", "Authorization"]
     answered: dict[tuple, set[str]] = {}
-    for line in nginx.access_log():
+    for line in _access_log_naming(nginx, sent):
         m = re.search(r"upstream=(.*) upstream_status=(.*) rid=(\w+)", line)
         if m and m.group(3) in sent:
             # The last replica tried (a dead one's refused connection comes first) gave the answer.
@@ -248,7 +266,7 @@ def test_topology_survives_a_killed_replica_and_worker(topology):
            for _ in range(4)]
         + [threading.Thread(target=_loop, args=(load, "batch", "POST", "/v1/render/batch", 200),
                             kwargs={"json": {"scenes": [SCENE, dict(SCENE, lighting="phong"), dict(SCENE, width=32)]}})]
-        + [threading.Thread(target=_grades, args=(load, 40)) for _ in range(2)]
+        + [threading.Thread(target=_grades, args=(load,)) for _ in range(2)]
     )
     for t in threads:
         t.start()
@@ -294,7 +312,7 @@ def test_topology_survives_a_killed_replica_and_worker(topology):
     assert odd.status_code == 200 and re.fullmatch(r"[0-9a-f]{32}", odd.headers["x-request-id"])
     # Which replica nginx sent each request to, and when, from its access log.
     upstream: dict[str, str] = {}
-    for line in nginx.access_log():
+    for line in _access_log_naming(nginx, {c.rid for c in calls}):
         m = re.search(r"upstream=(.*) upstream_status=.* rid=(\w+)", line)
         if m:
             upstream[m.group(2)] = m.group(1)
