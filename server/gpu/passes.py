@@ -12,13 +12,15 @@ step a function of its own:
    (a 422 naming the field where the GL or the render memory cannot hold it), cleared to
    the background and the far plane, the depth test (reversed Z or not);
 4. :func:`outline_pass` (cel's inverted hull), :func:`mesh_pass`, :func:`skybox_pass`,
-   inside the frame's clip convention (:meth:`Frame.clip`);
+   and after a student's fragment stage :func:`coverage_pass`, inside the frame's clip
+   convention (:meth:`Frame.clip`);
 5. :func:`end_frame`: the multisampled target resolved; :func:`read_back`: its pixels, the
    coverage and the float image, averaged down from a supersampled target, each read in the
    image's row order straight into its own array (server/gpu/readback.py).
 
-The passes measure (covered pixels); what a measure means to a user (a warning) is the
-caller's to say (server/render/warnings.py).
+The passes measure (covered pixels: the alpha, which the built-in programs write 1 wherever
+they draw, and the coverage pass makes the depth test's after a student's fragment stage);
+what a measure means to a user (a warning) is the caller's to say (server/render/warnings.py).
 """
 
 from __future__ import annotations
@@ -38,7 +40,7 @@ from server.gpu.readback import read_image
 from server.gpu.resources import GPUResources, Targets
 from server.gpu.uniforms import scene_uniforms, write_uniforms
 from server.scene.schema import Scene
-from server.shading.features import FeatureKey, OutlineKey, ProgramKey, skybox_key
+from server.shading.features import CoverageKey, FeatureKey, OutlineKey, ProgramKey, skybox_key
 from server.shading.uber import UBER
 
 
@@ -50,6 +52,7 @@ class Programs:
     mesh: moderngl.Program
     outline: moderngl.Program | None
     skybox: moderngl.Program | None
+    coverage: moderngl.Program | None  # after a student's fragment stage, whose alpha is its own
     compiled: bool  # any of them compiled for this render
     student: bool  # the mesh program runs a student's stage
     uber: bool  # the mesh program is the uber-shader: every buffer, switch and sampler
@@ -61,14 +64,17 @@ def programs_for(gpu: GPUResources, scene: Scene, key: FeatureKey, uber: bool = 
     if student:
         interface.check_stages(key)
     program, compiled = gpu.program(program_key)
-    outline = skybox = None
+    outline = skybox = coverage = None
+    if student and key.custom_fragment is not None:
+        coverage, coverage_compiled = gpu.program(CoverageKey())
+        compiled = compiled or coverage_compiled
     if key.outline:
         outline, outline_compiled = gpu.program(OutlineKey())
         compiled = compiled or outline_compiled
     if key.skybox:
         skybox, skybox_compiled = gpu.program(skybox_key(scene))
         compiled = compiled or skybox_compiled
-    return Programs(program_key, program, outline, skybox, compiled, bool(student), uber)
+    return Programs(program_key, program, outline, skybox, coverage, compiled, bool(student), uber)
 
 
 @dataclass
@@ -164,6 +170,23 @@ def skybox_pass(gpu: GPUResources, scene: Scene, frame: Frame, program, uniforms
     program["u_environment"].value = ENVIRONMENT_UNIT  # the skybox always samples it
     gpu.ctx.depth_func = ">=" if frame.reversed_z else "<="
     gpu.skybox_vertex_array(program).render(moderngl.TRIANGLES, vertices=3)
+
+
+def coverage_pass(gpu: GPUResources, frame: Frame, program) -> None:
+    """Alpha 1 on every sample something was drawn on (its depth nearer than the far plane),
+    the colour untouched: the coverage is the depth test's, not the alpha a student's
+    fragment stage wrote (its 0 was read as an empty image)."""
+    ctx, fbo = gpu.ctx, frame.targets.fbo
+    program["u_far_ndc_z"].value = 0.0 if frame.reversed_z else 1.0
+    ctx.depth_func = "!="
+    fbo.color_mask, fbo.depth_mask = (False, False, False, True), False
+    try:
+        fbo.use()  # moderngl applies a framebuffer's masks when it is bound
+        gpu.coverage_vertex_array(program).render(moderngl.TRIANGLES, vertices=3)
+    finally:
+        # The masks are the cached target's, which every later render would draw with.
+        fbo.color_mask, fbo.depth_mask = (True, True, True, True), True
+        fbo.use()
 
 
 def end_frame(gpu: GPUResources, frame: Frame) -> None:

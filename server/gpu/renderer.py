@@ -23,7 +23,7 @@ import numpy as np
 from server.encode import encode_png
 from server.gpu.context import create_context
 from server.gpu.passes import (
-    begin_frame, end_frame, mesh_pass, mesh_setup, outline_pass, programs_for, read_back, skybox_pass,
+    begin_frame, coverage_pass, end_frame, mesh_pass, mesh_setup, outline_pass, programs_for, read_back, skybox_pass,
 )
 from server.gpu.resources import GPUResources
 from server.scene.schema import Scene
@@ -122,6 +122,8 @@ class Renderer:
             mesh_pass(draw)
             if programs.skybox is not None:
                 skybox_pass(gpu, scene, frame, programs.skybox, draw.uniforms)
+            if programs.coverage is not None:
+                coverage_pass(gpu, frame, programs.coverage)
         end_frame(gpu, frame)
         t2 = time.perf_counter()
         timings["draw"] = (t2 - t1) * 1e3

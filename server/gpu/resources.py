@@ -117,6 +117,7 @@ class GPUResources:
         self.textures = TextureCache(ctx, self.cache)
         self.ibl = IBLCache(ctx, self.programs, self.cache, self.state)
         self._skybox_vao: moderngl.VertexArray | None = None
+        self._coverage_vao: moderngl.VertexArray | None = None
         self._vaos: LRU[moderngl.VertexArray] = LRU(64, release)
         self._toon_luts: LRU[moderngl.Texture] = LRU(16, release)
         # Whether this GL reads a target's rows top-first (server/gpu/readback.py).
@@ -190,6 +191,12 @@ class GPUResources:
                 self._skybox_vao.release()
             self._skybox_vao = self.ctx.vertex_array(program, [])
         return self._skybox_vao
+
+    def coverage_vertex_array(self, program) -> moderngl.VertexArray:
+        """The coverage pass's attribute-less vertex array (its program is one, kept)."""
+        if self._coverage_vao is None:
+            self._coverage_vao = self.ctx.vertex_array(program, [])
+        return self._coverage_vao
 
     def targets(self, spec: TargetSpec) -> Targets:
         """The render target of a spec, checked against the GL's limits and the render

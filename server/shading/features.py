@@ -353,6 +353,15 @@ class OutlineKey(FixedProgram):
 
 
 @dataclass(frozen=True)
+class CoverageKey(FixedProgram):
+    """The coverage pass's program (shaders/coverage.*): alpha 1 where the depth test says a
+    fragment was drawn, after a student's fragment stage (server/gpu/passes.py)."""
+
+    templates = ("coverage.vert", "coverage.frag")
+    name = "coverage"
+
+
+@dataclass(frozen=True)
 class SkyboxKey(FixedProgram):
     """The skybox's own program (shaders/skybox.*); the sky is a radiance like the surface's,
     so it goes through the scene's output transform too (``output`` as in FeatureKey, in the

@@ -256,3 +256,21 @@ def test_a_compare_past_the_render_timeout_is_refused_up_front(api):
     r = api.post("/v1/compare", json={"a": a, "b": dict(a, lighting="phong")})
     assert r.status_code == 422, r.text[:300]
     assert r.json()["loc"][0] == "a" and "SHADEPLAY_RENDER_TIMEOUT_S" in r.json()["message"]
+
+
+def test_a_students_alpha_is_not_the_coverage(api):
+    """Issue 28: a fragment stage writing alpha 0 (the three.js teapot demo does) drew the
+    sphere, yet was told "nothing was drawn" with 0 pixels per triangle, and the PNG cache
+    repeated it.  The coverage is the depth test's: the same pixels per triangle as the
+    built-in program's, no warning, on the render and on its cached answer alike."""
+    frag = "#version 410 core\nout vec4 frag_color;\nvoid main() { frag_color = vec4(0.8, 0.3, 0.1, 0.0); }\n"
+    scene = {"width": 64, "height": 64, "mesh": {"primitive": "sphere", "subdivisions": 2}}
+    builtin = api.post("/v1/render", json=scene)
+    first = api.post("/v1/render", json=dict(scene, shader={"fragment": frag}))
+    again = api.post("/v1/render", json=dict(scene, shader={"fragment": frag}))
+    ppt = float(builtin.headers["x-shadeplay-pixels-per-triangle"])
+    assert ppt > 5  # 64² over 320 triangles: no warning for the built-in either
+    for r in (first, again):
+        assert r.status_code == 200 and "x-shadeplay-warning" not in r.headers, r.headers.get("x-shadeplay-warning")
+        assert float(r.headers["x-shadeplay-pixels-per-triangle"]) == ppt
+    assert again.headers["x-shadeplay-cache"] == "hit" and first.headers["x-shadeplay-cache"] == "miss"

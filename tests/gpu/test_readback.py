@@ -140,3 +140,36 @@ def test_no_pack_state_is_left_for_the_contexts_other_reads(renderer):
         fbo.release()
         color.release()
     assert rows == [0, 255]  # GL's row 0, the bottom, first
+
+
+def _student(alpha: str, discard: str = "false") -> str:
+    return ("#version 410 core\nout vec4 frag_color;\n"
+            f"void main() {{\n    if ({discard}) discard;\n    frag_color = vec4(0.8, 0.3, 0.1, {alpha});\n}}\n")
+
+
+@pytest.mark.parametrize("msaa", [0, 4])
+@pytest.mark.parametrize("alpha", ["0.0", "0.5", "gl_FragCoord.x / 40.0"])
+def test_the_coverage_is_the_depth_tests_not_a_students_alpha(renderer, msaa, alpha):
+    """A student's fragment stage writing alpha 0 was "nothing was drawn" (issue 28): the
+    coverage pass makes the alpha the depth test's, the same as a stage writing alpha 1
+    (which the built-in programs do), bit for bit, the colour untouched."""
+    from server.render.warnings import render_warnings
+
+    builtin = renderer.render(scene(width=40, height=30, msaa=msaa))
+    opaque = renderer.render(scene(width=40, height=30, msaa=msaa, shader={"fragment": _student("1.0")}))
+    result = renderer.render(scene(width=40, height=30, msaa=msaa, shader={"fragment": _student(alpha)}))
+    assert opaque.covered > 300 and result.covered == opaque.covered == builtin.covered
+    assert np.array_equal(result.alpha, opaque.alpha) and np.array_equal(result.pixels, opaque.pixels)
+    assert render_warnings(result) == render_warnings(opaque)
+    assert not any("nothing was drawn" in w for w in render_warnings(result))
+    # The pass's masks are the cached target's: the next render on it draws its colour.
+    assert np.array_equal(renderer.render(scene(width=40, height=30, msaa=msaa)).pixels, builtin.pixels)
+
+
+def test_a_discarded_fragment_is_not_covered(renderer):
+    """The depth test's coverage: what a student's stage discards was not drawn (the left 16
+    columns here: no MSAA, each pixel its centre's fragment)."""
+    opaque = renderer.render(scene(width=40, height=30, msaa=0, shader={"fragment": _student("0.0")}))
+    half = renderer.render(scene(width=40, height=30, msaa=0, shader={"fragment": _student("0.0", "gl_FragCoord.x < 16.0")}))
+    assert half.covered == opaque.coverage[:, 16:].sum() > 100
+    assert np.array_equal(half.coverage, np.where(np.arange(40) < 16, 0.0, opaque.coverage))

@@ -58,7 +58,7 @@ def test_the_length_check_sees_a_long_function(tmp_path):
 
 def test_the_render_is_the_named_passes_in_order():
     """Renderer._render calls the passes of server/gpu/passes.py, outline before mesh before
-    skybox, inside the frame, and read_back after it."""
+    skybox before coverage, inside the frame, and read_back after it."""
     from server.gpu import renderer
 
     tree = ast.parse(Path(renderer.__file__).read_text())
@@ -67,11 +67,11 @@ def test_the_render_is_the_named_passes_in_order():
     calls = [n.func.id for n in sorted(found, key=lambda n: (n.lineno, n.col_offset))]
     order = [c for c in calls if c.endswith("_pass") or c in ("programs_for", "mesh_setup", "begin_frame", "end_frame", "read_back")]
     assert order == ["programs_for", "mesh_setup", "begin_frame", "outline_pass", "mesh_pass", "skybox_pass",
-                     "end_frame", "read_back"]
-    # The three draws, and only they, in the frame's clip convention (reversed Z's [0, 1]).
+                     "coverage_pass", "end_frame", "read_back"]
+    # The four draws, and only they, in the frame's clip convention (reversed Z's [0, 1]).
     clip = next(n for n in ast.walk(render) if isinstance(n, ast.With) and "frame.clip()" in ast.unparse(n.items[0]))
     inside = {n.func.id for n in ast.walk(clip) if isinstance(n, ast.Call) and isinstance(n.func, ast.Name)}
-    assert {c for c in inside if c in order} == {"outline_pass", "mesh_pass", "skybox_pass"}
+    assert {c for c in inside if c in order} == {"outline_pass", "mesh_pass", "skybox_pass", "coverage_pass"}
 
 
 @pytest.mark.parametrize("path", [GPU / "bake.py", ROOT / "server" / "quality" / "tradeoff.py"])
