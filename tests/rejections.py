@@ -54,6 +54,8 @@ REJECTIONS = [
     ("negative attenuation", {"lights": [{"type": "point", "attenuation": {"linear": -1}}]}, ["lights", 0, "attenuation", "linear"]),
     ("cel settings without cel lighting", {"lighting": "phong", "cel": {"bands": 3}}, ["cel"]),
     ("cel table and bands", {"lighting": "cel", "cel": {"bands": 3, "table": [[1, 0, 0]]}}, ["cel"]),
+    ("cel quantize without bands", {"lighting": "cel", "cel": {"quantize": "floor", "table": [[1, 0, 0]]}}, ["cel"]),
+    ("cel quantize unknown", {"lighting": "cel", "cel": {"bands": 3, "quantize": "round"}}, ["cel", "quantize"]),
     ("cel empty table", {"lighting": "cel", "cel": {"table": []}}, ["cel", "table"]),
     ("cel outline width 0", {"lighting": "cel", "cel": {"outline": {"width_px": 0}}}, ["cel", "outline", "width_px"]),
     ("roughness over 1", {"lighting": "ggx", "material": {"roughness": 1.5}}, ["material", "roughness"]),

@@ -8,7 +8,8 @@ the reference the request itself (the JSON dict, or the scene as validated), and
 module works out from it:
 
 * a material preset, overridden field by field by what the scene sets itself;
-* the cel table: ``bands`` n gives k_d·(i + 1)/n for i = 0 … n − 1, no table and no bands
+* the cel table: ``bands`` n gives k_d·(i + 1)/n for i = 0 … n − 1 (k_d·i/n with
+  ``quantize: "floor"``), no table and no bands
   the lecture's four reds (the bytes 0x44, 0x88, 0xCC, 0xFF);
 * with the physically based models a point or spot light's colour is a radiant intensity,
   so a light that does not set ``attenuation`` (nor a falloff form) falls off as 1/d²
@@ -48,8 +49,9 @@ def material(m: Material) -> Material:
 def cel_table(cel: Cel | None, diffuse) -> tuple[Cel, list[tuple[float, float, float]]]:
     cel = cel if cel is not None else Cel()
     if cel.bands is not None:
-        n = cel.bands
-        return cel, [tuple(float(c) * (i + 1) / n for c in diffuse) for i in range(n)]
+        # "floor": floor(tc·n)/n, the GLSL Cookbook's toon levels; "ceil": (floor(tc·n) + 1)/n.
+        n, first = cel.bands, (0 if cel.quantize == "floor" else 1)
+        return cel, [tuple(float(c) * (i + first) / n for c in diffuse) for i in range(n)]
     if cel.table is not None:
         return cel, [tuple(float(c) for c in row) for row in cel.table]
     return cel, list(LECTURE_REDS)

@@ -196,8 +196,8 @@ def resolve_cel(scene: Scene, material: Material) -> Cel | None:
         return None
     cel = scene.cel or Cel()
     if cel.bands is not None:
-        n = cel.bands
-        table = [tuple(c * (i + 1) / n for c in material.diffuse) for i in range(n)]
+        n, first = cel.bands, (0 if cel.quantize == "floor" else 1)  # the band's lower or upper edge
+        table = [tuple(c * (i + first) / n for c in material.diffuse) for i in range(n)]
     else:
         table = cel.table if cel.table is not None else [tuple(c) for c in LECTURE_TOON_TABLE]
     return cel.model_copy(update={"table": [tuple(c) for c in table], "bands": None})

@@ -403,6 +403,9 @@ class Cel(Strict):
 
     table: list[Color] | None = Field(None, min_length=1, max_length=256)
     bands: Int | None = Field(None, ge=1, le=256, description="a table of k_d · (i + 1) / bands")
+    quantize: Literal["ceil", "floor"] = Field(
+        "ceil", description="bands' values: ceil, k_d · (i + 1) / bands (the brightest band is k_d); floor, "
+                            "k_d · i / bands, the GLSL Cookbook's toon shader floor(x · bands) / bands (the first band black)")
     exponent: NonNegative = 5.0
     gradient: bool = Field(True, description="multiply by tc · 0.8 + 0.2, the lecture's enhancement")
     outline: Outline | None = None
@@ -411,6 +414,8 @@ class Cel(Strict):
     def _table_or_bands(self) -> "Cel":
         if self.table is not None and self.bands is not None:
             raise ValueError("give either table or bands, not both")
+        if self.quantize != "ceil" and self.bands is None:
+            raise ValueError(f'quantize "{self.quantize}" sets the values of bands: give bands (a table gives its own colours)')
         return self
 
 

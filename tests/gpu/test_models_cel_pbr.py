@@ -58,6 +58,7 @@ def test_physical_models_match_reference(renderer, lighting, light_type):
         {},  # the lecture's: four reds, exponent 5, gradient
         {"gradient": False, "exponent": 1},
         {"bands": 6, "exponent": 2},
+        {"bands": 4, "quantize": "floor", "exponent": 1, "gradient": False},  # the GLSL Cookbook's toon levels
         {"table": [[0.1, 0.2, 0.9], [0.9, 0.9, 0.2], [0.2, 0.9, 0.3]], "gradient": False, "exponent": 0.5},
     ],
 )

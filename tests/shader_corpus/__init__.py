@@ -111,6 +111,16 @@ CORRECT: dict[str, tuple[dict, dict]] = {
          "lights": [{"type": "point", "position": [5, 5, 2], "ambient": [0.4] * 3}],
          "lighting": "phong", "shading": "gouraud"},
     ),
+    "glsl_cookbook/toon": (
+        # The recipe's scene: Kd (0.9, 0.5, 0.3), Ka 0.3·Kd, L 0.9, La 0.2; three levels, floored
+        # (cel.quantize "floor"), on N·L itself (exponent 1) and without the lecture's gradient.
+        {"material": {"ambient": [0.27, 0.15, 0.09], "diffuse": [0.9, 0.5, 0.3]},
+         "lights": [{"type": "point", "position": [5, 5, 2], "ambient": [0.2] * 3, "diffuse": [0.9] * 3}],
+         "shader": shader("glsl_cookbook", "glsl_cookbook/toon.frag")},
+        {"material": {"ambient": [0.27, 0.15, 0.09], "diffuse": [0.9, 0.5, 0.3]},
+         "lights": [{"type": "point", "position": [5, 5, 2], "ambient": [0.2] * 3, "diffuse": [0.9] * 3}],
+         "lighting": "cel", "cel": {"bands": 3, "quantize": "floor", "exponent": 1, "gradient": False}},
+    ),
     "glsl_cookbook/blinnphong": (
         # One intensity L for diffuse and specular: the scene's diffuse and specular are equal.
         {"material": {"ambient": [0.1] * 3, "diffuse": [0.9, 0.5, 0.3], "specular": [0.8] * 3, "shininess": 100},
