@@ -2,6 +2,7 @@
 // compare endpoint's FLIP, PSNR, SSIM and heatmap.
 
 import { postJson } from "../api.js";
+import { addHeatmapScale } from "../heatmap-scale.js";
 import { $, fillChoices } from "./dom.js";
 
 // The compare endpoint's scores into the elements named prefix-flip, prefix-psnr, ...
@@ -47,6 +48,7 @@ export function comparePanel(app) {
     fillChoices($("compare-b"), choices, field === "shading" ? "phong" : "blinn_phong");
   }
 
+  addHeatmapScale($("compare-heatmap"), "Difference of A and B as FLIP sees it: each pixel from 0 (black: no visible difference) to 1 (pale yellow: the most visible).");
   $("compare-field").addEventListener("change", fillCompareChoices);
   $("compare-variants").addEventListener("click", compareVariants);
   fillCompareChoices();
