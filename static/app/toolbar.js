@@ -5,6 +5,9 @@ import { postJson } from "../api.js";
 import { storedToken } from "../auth.js";
 import { encodeShader, writeHash } from "../share.js";
 import { $, say } from "./dom.js";
+import { createState } from "./state.js";
+
+const STAGES = ["fragment", "vertex"];
 
 function shellQuote(s) {
   return `'${s.replace(/'/g, "'\\''")}'`;
@@ -17,16 +20,60 @@ export function curlCommand(body) {
   return `curl -sS -X POST ${shellQuote(`${location.origin}/v1/render`)}${auth} -H 'Content-Type: application/json' --data-binary ${shellQuote(JSON.stringify(body))} -o shadeplay.png`;
 }
 
-// app: {state, schema, form, requests, image, live, changed, showApiError, pg}.
+// The question Reset asks when the student has a shader: "keep", "reset" or "cancel" (the
+// button, Escape).  A modal <dialog>, made once here (index.html is the first view's): focus
+// moves to "Keep my shader", the choice that loses nothing, and goes back to Reset after.
+let resetDialog = null;
+function askAboutShader() {
+  if (!resetDialog) {
+    resetDialog = document.createElement("dialog");
+    resetDialog.id = "reset-dialog";
+    resetDialog.setAttribute("aria-labelledby", "reset-title");
+    resetDialog.setAttribute("aria-describedby", "reset-text");
+    resetDialog.innerHTML = `<form method="dialog">
+      <h2 id="reset-title">Keep your shader?</h2>
+      <p id="reset-text">Reset puts the scene back to the starting scene.  Your shader can stay, or go
+        too: the editors emptied and "use my shader" off, so the image is the built-in one.</p>
+      <div class="choices">
+        <button value="keep" autofocus>Keep my shader</button>
+        <button value="reset">Reset the shader too</button>
+        <button value="cancel">Cancel</button>
+      </div>
+    </form>`;
+    document.body.append(resetDialog);
+  }
+  const back = document.activeElement;
+  resetDialog.returnValue = "";
+  resetDialog.showModal();
+  return new Promise((resolve) => {
+    resetDialog.addEventListener("close", () => {
+      if (back && back.isConnected && typeof back.focus === "function") back.focus();
+      resolve(resetDialog.returnValue || "cancel");
+    }, { once: true });
+  });
+}
+
+// app: {state, schema, form, history, requests, image, live, changed, showApiError, pg}.
 export function toolbar(app) {
   const { schema, pg } = app;
   const cleaned = () => app.requests.cleaned(app.state.scene);
+  // The scene a page opens with: schema.js's starting scene (the schema's defaults with lights
+  // that teach), or the schema's defaults where there is none.
+  const startingScene = () => (schema.startingScene ? schema.startingScene() : schema.defaultScene());
 
-  $("reset").addEventListener("click", () => {
-    app.state.scene = schema.defaultScene();
+  // Reset: the scene a page opens with.  With a shader of the student's it asks first, as the
+  // shader would otherwise still make the image; one step, so Undo brings both back together.
+  $("reset").addEventListener("click", async () => {
+    const { shader } = app.state;
+    const custom = shader.use || STAGES.some((s) => shader[s].trim());
+    const choice = custom ? await askAboutShader() : "keep";
+    if (choice === "cancel") return;
+    app.state.scene = startingScene();
     app.form.note = "";
-    app.changed({ structural: true, path: ["reset"], continuous: "new" });
-    say("Reset to the schema's defaults (Undo brings your scene back).");
+    const before = choice === "reset" ? app.history.replaceShader(createState(null).shader) : null;
+    app.history.record(["reset"], "new", before && { shader: before });
+    app.changed({ structural: true, path: ["reset"], record: false });
+    say(`Reset to the starting scene${!custom ? "" : before ? ", your shader emptied" : ", your shader kept"} (Undo brings back what you had).`);
   });
 
   function download(blob, name) {
