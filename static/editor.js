@@ -48,7 +48,9 @@ export class ShaderEditor {
             indentWithTab, ...closeBracketsKeymap, ...defaultKeymap, ...searchKeymap, ...historyKeymap,
           ]),
           EditorView.updateListener.of((u) => { if (u.docChanged) onChange(this.text); }),
-          EditorView.contentAttributes.of({ "aria-labelledby": labelId, "aria-multiline": "true" }),
+          // tabindex 0: a contenteditable is in the tab order already; said so, axe sees the
+          // scrolling editor (a shader longer than the box) as reachable by keyboard.
+          EditorView.contentAttributes.of({ "aria-labelledby": labelId, "aria-multiline": "true", tabindex: "0" }),
           EditorView.theme({ ".cm-content, .cm-gutter": { minHeight: `${minLines * 1.3}em` } }),
         ],
       }),
@@ -64,14 +66,49 @@ export class ShaderEditor {
     this.view.dispatch({ changes: { from: 0, to: this.view.state.doc.length, insert: value } });
   }
 
-  // errors: [{line, column?, message}] in the student's lines (1-based).
+  // errors: [{line, column?, name?, message}] in the student's lines (1-based), each marked
+  // at its token.  Every call replaces the markers: none outlive the compile that made them.
   showErrors(errors) {
     const doc = this.view.state.doc;
     const diagnostics = errors.filter((e) => e.line).map((e) => {
       const line = doc.line(Math.min(Math.max(e.line, 1), doc.lines));
-      return { from: line.from, to: Math.max(line.to, line.from), severity: "error", message: e.message, source: "compiler" };
+      const [from, to] = tokenRange(line.text, e);
+      return { from: line.from + from, to: line.from + to, severity: "error", message: e.message, source: "compiler" };
     });
+    if (!diagnostics.length && !(this.errorLines || []).length) return; // nothing shown, nothing to clear
     this.view.dispatch(setDiagnostics(this.view.state, diagnostics));
     this.errorLines = diagnostics.map((d) => doc.lineAt(d.from).number);
   }
+}
+
+// The identifier an error names: the interface's `name`, else the first quoted word of the
+// compiler's message (Mesa: "`nope' undeclared", "no function with name 'normalise'",
+// "cannot construct `vec4' ...").
+function namedIn(e) {
+  if (e.name) return e.name;
+  const m = /[`'‘]([A-Za-z_]\w*)/.exec(e.message || "");
+  return m ? m[1] : null;
+}
+
+const WORD = /[A-Za-z_]\w*|\d+(\.\d*)?([eE][-+]?\d+)?/g;
+
+// [from, to) of the token on this line the error is about: the word it names nearest its
+// column (Mesa's columns are 1-based and start at the token), else the word at its column,
+// else the line without its indent.  Only the token is underlined, never the whole line.
+export function tokenRange(text, e) {
+  const at = e.column ? e.column - 1 : null;
+  const name = namedIn(e);
+  // `pointLights[3].position`, `material.diffuse`: the line holds the base or the field.
+  const words = name ? [name, name.split(/[[.]/)[0], name.split(".").pop()] : [];
+  for (const w of words) {
+    const hits = [...text.matchAll(new RegExp(`(?<![\\w.])${w.replace(/[.[\]]/g, "\\$&")}(?!\\w)`, "g"))].map((m) => m.index);
+    if (!hits.length) continue;
+    const best = at == null ? hits[0] : hits.reduce((a, b) => (Math.abs(b - at) < Math.abs(a - at) ? b : a));
+    return [best, best + w.length];
+  }
+  if (at != null) {
+    for (const m of text.matchAll(WORD)) if (m.index <= at && at < m.index + m[0].length) return [m.index, m.index + m[0].length];
+  }
+  const start = text.length - text.trimStart().length;
+  return [start, Math.max(start, text.trimEnd().length)];
 }

@@ -59,6 +59,9 @@ class ShaderErrorItem(Answer):
     name: str | None | SkipJsonSchema[None] = absent("the identifier at fault")
     suggestion: str | None | SkipJsonSchema[None] = absent("e.g. did you mean `u_light_position`?")
     loc: list[str | int] | SkipJsonSchema[None] = absent("the JSON path of the scene field at fault")
+    fix: dict[str, object] | SkipJsonSchema[None] = absent(
+        "where the service knows one: fields to merge into the request's `shader` that supply the name, "
+        'e.g. {"dialect": "learnopengl"}; sending the shader with them merged in is the suggestion applied')
 
 
 class ErrorDetail(Answer):

@@ -6,7 +6,8 @@ must get a value of its type from the scene, the dialect or ``shader.uniforms``,
 ``shader.uniforms`` entry must meet an active uniform of its type.  Anything else would
 read undefined or zero values and come back as a plausible-looking wrong image, so it is a
 422 ``shader_interface_error`` naming the stage, the name, the student's declaration line
-and the closest name that is supplied.
+and the closest name that is supplied; where another dialect declares the name, the entry's
+``fix`` is that dialect, to merge into the request's ``shader`` (docs/api.md).
 """
 
 from __future__ import annotations
@@ -113,6 +114,13 @@ class _Sources:
         return None, None, None
 
 
+def _fix(name: str, d: Dialect) -> dict | None:
+    """What to merge into the request's ``shader`` to supply ``name``: the dialect whose name
+    it is (the entry's ``fix``; the playground applies it with one click), or None."""
+    other = other_dialect_name(_base(name), d)
+    return {"dialect": other[0].name} if other is not None else None
+
+
 def _suggest(name: str, d: Dialect, candidates: list[str]) -> str | None:
     other = other_dialect_name(_base(name), d)
     if other is not None:
@@ -125,10 +133,12 @@ def _suggest(name: str, d: Dialect, candidates: list[str]) -> str | None:
     return f"did you mean `{close[0]}`?" if close else None
 
 
-def _error(errors: list, stage, name, line, column, message, suggestion, loc=None) -> None:
+def _error(errors: list, stage, name, line, column, message, suggestion, loc=None, fix=None) -> None:
     entry = {"stage": stage, "name": name, "line": line, "column": column, "message": message, "suggestion": suggestion}
     if loc is not None:
         entry["loc"] = loc
+    if fix is not None:
+        entry["fix"] = fix
     errors.append(entry)
 
 
@@ -193,7 +203,7 @@ def _attributes(program, key: FeatureKey, d: Dialect, sources: _Sources, errors:
         names = ", ".join(f"{loc} {buf[2:]}" for loc, buf in sorted(d.locations.items()))
         _error(errors, "vertex", name, line, decl.column if decl else None,
                f"no vertex buffer is named `{name}`",
-               _suggest(name, d, list(d.attributes)) or f"declare it with layout(location = N) ({names})")
+               _suggest(name, d, list(d.attributes)) or f"declare it with layout(location = N) ({names})", fix=_fix(name, d))
     return out
 
 
@@ -214,7 +224,8 @@ def _varyings(key: FeatureKey, d: Dialect, sources: _Sources, errors: list) -> N
         if student_fragment:
             where = "your vertex stage" if "vertex" in sources.stages else f"the built-in vertex stage ({key.shading} shading)"
             _error(errors, "fragment", name, g.line, g.column, f"`{name}` is read here but {where} does not write it",
-                   _suggest(name, d, list(written)) or (f"it writes: {', '.join(sorted(written))}" if written else None))
+                   _suggest(name, d, list(written)) or (f"it writes: {', '.join(sorted(written))}" if written else None),
+                   fix=_fix(name, d))
         else:
             _error(errors, "vertex", name, None, None,
                    f"the built-in fragment stage reads `{name}` ({g.type}), which your vertex stage does not write",
@@ -259,7 +270,7 @@ def _uniforms(program, key: FeatureKey, scene: Scene, d: Dialect, sources: _Sour
         elif entry is None:
             _error(errors, stage, name, line, col,
                    f"`{name}` ({gl_type}) is not supplied by the {d.title} interface: it would stay 0",
-                   _suggest(name, d, candidates) or f'give it a value in shader.uniforms["{name}"]')
+                   _suggest(name, d, candidates) or f'give it a value in shader.uniforms["{name}"]', fix=_fix(name, d))
         elif isinstance(entry, Missing):
             _error(errors, stage, name, line, col, f"`{name}` cannot be filled for this scene: {entry.reason}", None)
         elif isinstance(entry, Sampler):

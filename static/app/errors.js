@@ -1,4 +1,4 @@
-// An API error shown: compile errors in the shader tab; every other error beside its control
+// An API error shown: a shader's compile and interface errors in the shader tab; every other error beside its control
 // (the one the user edited for a rule of two fields), the ones no control takes listed under
 // the image.  The last good image stays.
 
@@ -6,13 +6,16 @@ import { ApiError } from "../api.js";
 import { messageOf } from "../form.js";
 import { $ } from "./dom.js";
 
+const SHADER_ERRORS = ["shader_compile_error", "shader_interface_error"];
+
 // app: {state, form, shaderPanel, tabs}; returns showApiError(error, where).
 export function apiErrors(app) {
   return function showApiError(e, where = null) {
     const errorBox = $("error");
     errorBox.replaceChildren();
-    if (e instanceof ApiError && e.body.type === "shader_compile_error") {
-      app.shaderPanel.showCompileErrors(e.body.errors || []);
+    // A shader's errors, compile or interface, go beside the editor, never under the image.
+    if (e instanceof ApiError && SHADER_ERRORS.includes(e.body.type)) {
+      app.shaderPanel.showCompileErrors(e.body.errors || [{ stage: null, message: e.body.message }], e.body.type);
       app.tabs.select("shader");
       return;
     }

@@ -1,5 +1,5 @@
 // The shader tab: the student's fragment and vertex shaders in CodeMirror (loaded lazily),
-// compile errors at their lines, the dialect picker, the composed GLSL (POST /v1/shader), and
+// compile and interface errors beside the editor (the first, the rest folded, a fix a click), the dialect picker, the composed GLSL (POST /v1/shader), and
 // "Compare with the built-in" (POST /v1/compare).
 
 import { postJson } from "../api.js";
@@ -13,6 +13,7 @@ import { $, fillChoices, say } from "./dom.js";
 export function shaderPanel(app) {
   const { state, pg, dialects } = app;
   let editors = null; // loaded lazily with CodeMirror
+  let shown = { errors: [], type: null }; // the last answer's shader errors
 
   async function loadEditors() {
     if (editors) return editors;
@@ -26,6 +27,7 @@ export function shaderPanel(app) {
     editors.vertex.text = state.shader.vertex;
     if (state.shader.vertex) $("vertex-details").open = true;
     pg.editors = editors;
+    markEditors(); // an error answered before the editors loaded
     pg.editorReady = true;
     return editors;
   }
@@ -35,18 +37,76 @@ export function shaderPanel(app) {
     app.saveHash();
   }
 
-  function showCompileErrors(errors) {
+  // A shader's errors (a 422 shader_compile_error or shader_interface_error; [] after an
+  // image), beside the editor: the first in full, the rest folded under "N more errors", and
+  // each distinct `fix` of the answer as a button.  Replaces the markers every time.
+  function showCompileErrors(errors, type = "shader_compile_error") {
     const list = $("compile-errors");
     list.replaceChildren();
-    for (const e of errors) {
-      const item = document.createElement("li");
-      item.textContent = e.line ? `${e.stage} line ${e.line}: ${e.message}` : `${e.stage}: ${e.message}`;
-      list.appendChild(item);
-    }
+    const [first, ...rest] = errors;
+    if (first) list.append(errorItem(first));
+    const fixes = distinctFixes(errors);
+    if (fixes.length) list.append(fixItem(fixes));
+    if (rest.length) list.append(foldedItem(rest, type));
+    shown = { errors, type };
     pg.compileErrors = errors;
-    if (!editors) return;
-    for (const stage of ["fragment", "vertex"]) editors[stage].showErrors(errors.filter((e) => e.stage === stage));
-    if (errors.some((e) => e.stage === "vertex")) $("vertex-details").open = true;
+    pg.shaderErrorType = errors.length ? type : null;
+    markEditors();
+  }
+
+  function markEditors() {
+    if (!editors) return; // marked once they load
+    const { errors, type } = shown;
+    // A compiler's later errors mostly follow from its first (an undeclared name makes each
+    // use of it an error, and each call taking it a list of overloads): only the first is
+    // marked.  The interface's errors are each a name of its own, each marked.
+    const marked = type === "shader_compile_error" ? errors.slice(0, 1) : errors;
+    for (const stage of ["fragment", "vertex"]) editors[stage].showErrors(marked.filter((e) => e.stage === stage));
+    if (marked.some((e) => e.stage === "vertex")) $("vertex-details").open = true;
+  }
+
+  function errorItem(e) {
+    const item = document.createElement("li");
+    const where = e.line ? `${e.stage} line ${e.line}: ` : e.stage ? `${e.stage}: ` : "";
+    item.textContent = `${where}${shortened(e.message)}${e.suggestion ? ` (${e.suggestion})` : ""}`;
+    return item;
+  }
+
+  function foldedItem(rest, type) {
+    const item = document.createElement("li");
+    const details = document.createElement("details");
+    const summary = document.createElement("summary");
+    const n = `${rest.length} more error${rest.length === 1 ? "" : "s"}`;
+    summary.textContent = type === "shader_compile_error" ? `${n} (often caused by the first: fix it and compile again)` : n;
+    const inner = document.createElement("ul");
+    inner.append(...rest.map(errorItem));
+    details.append(summary, inner);
+    item.append(details);
+    item.className = "more-errors";
+    return item;
+  }
+
+  function fixItem(fixes) {
+    const item = document.createElement("li");
+    item.className = "shader-fixes";
+    for (const fix of fixes) {
+      const button = document.createElement("button");
+      button.type = "button";
+      button.textContent = fixLabel(fix);
+      button.addEventListener("click", () => applyFix(fix));
+      item.append(button);
+    }
+    return item;
+  }
+
+  // A 422's `fix` merged into the shader (docs/api.md), then compiled and rendered.
+  function applyFix(fix) {
+    for (const [k, v] of Object.entries(fix)) {
+      state.shader[k] = v && typeof v === "object" && !Array.isArray(v) ? { ...(state.shader[k] || {}), ...v } : v;
+    }
+    if (dialects && "dialect" in fix) $("dialect").value = state.shader.dialect;
+    pg.fixesApplied = (pg.fixesApplied || 0) + 1;
+    runShader();
   }
 
   function runShader() {
@@ -123,4 +183,27 @@ export function shaderPanel(app) {
   }
 
   return { loadEditors, showCompileErrors, refreshComposed, restore };
+}
+
+// Mesa lists every overload after a call that matches none ("...; candidates are:; float
+// max(float, float); ..." is 28 of them for max): the count and the first few are kept.
+const CANDIDATES_SHOWN = 3;
+export function shortened(message) {
+  const m = /^(.*?);\s*candidates are:;?\s*(.*)$/s.exec(message || "");
+  if (!m) return message;
+  const all = m[2].split(/;\s*/).filter(Boolean);
+  return `${m[1]} (${all.length} candidates: ${all.slice(0, CANDIDATES_SHOWN).join("; ")}${all.length > CANDIDATES_SHOWN ? "; …" : ""})`;
+}
+
+// Each fix once: the interface gives the same one for every name of the other dialect.
+function distinctFixes(errors) {
+  const seen = new Map();
+  for (const e of errors) if (e.fix && typeof e.fix === "object") seen.set(JSON.stringify(e.fix), e.fix);
+  return [...seen.values()];
+}
+
+function fixLabel(fix) {
+  const keys = Object.keys(fix);
+  if (keys.length === 1 && keys[0] === "dialect") return `Use the ${fix.dialect} dialect`;
+  return `Apply ${JSON.stringify(fix)}`;
 }
