@@ -19,6 +19,7 @@ import { livePreview } from "./app/preview.js";
 import { orbitControls } from "./app/orbit.js";
 import { toolbar } from "./app/toolbar.js";
 import { tabs } from "./app/tabs.js";
+import { explainPage } from "./glossary.js";
 import { shaderPanel } from "./app/shader-panel.js";
 import { comparePanel } from "./app/compare.js";
 import { tradeoffPanel } from "./app/tradeoff-panel.js";
@@ -40,6 +41,7 @@ app.showApiError = apiErrors(app);
 app.live = livePreview(app);
 orbitControls(app);
 toolbar(app);
+explainPage(); // the page's own terms (data-term): their one-line explanations
 app.tabs = tabs(() => app.shaderPanel.loadEditors());
 app.shaderPanel = shaderPanel(app);
 comparePanel(app);

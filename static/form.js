@@ -2,15 +2,17 @@
 // (form/widgets.js), one module per section, the errors beside their controls
 // (form/errors.js) and the physics shown in the form (form/physics.js).  Every enum and
 // default comes from GET /v1/schema (the SceneSchema passed in); the ranges of sliders are
-// the playground's own choice of what is worth dragging through.
+// the playground's own choice of what is worth dragging through.  The basic sections come
+// first and open (what a first-timer changes); the advanced ones follow, collapsed.
 
 import { Widgets } from "./form/widgets.js";
 import { clearErrors, fieldFor, showErrorAt, showErrors } from "./form/errors.js";
 import { cameraSection, meshSection, modelSection } from "./form/geometry.js";
 import { materialSection } from "./form/material.js";
 import { drawLightPlots, lightsSection } from "./form/lights.js";
-import { outputSection, variantSection } from "./form/variant.js";
+import { outputSection, qualitySection, shadingSection } from "./form/variant.js";
 import { environmentSection } from "./form/environment.js";
+import { pruneTips } from "./glossary.js";
 
 export { messageOf } from "./form/errors.js";
 export { defaultIntensity, effectiveAttenuation } from "./form/physics.js";
@@ -24,13 +26,16 @@ export class SceneForm extends Widgets {
   }
 
   render() {
-    this.container.replaceChildren(meshSection(this), modelSection(this), cameraSection(this), materialSection(this),
-      lightsSection(this), variantSection(this), outputSection(this), environmentSection(this));
+    this.container.replaceChildren(meshSection(this), shadingSection(this), materialSection(this), lightsSection(this),
+      cameraSection(this), modelSection(this), qualitySection(this), outputSection(this), environmentSection(this));
+    pruneTips();
     this.drawPlots();
   }
 
+  // What follows the scene without a new form: the plots and the lines beside fields.
   drawPlots() {
     drawLightPlots(this);
+    this.refreshNotes();
   }
 
   // Each error beside its control (see form/errors.js); returns the errors no control took.

@@ -18,5 +18,5 @@ export function environmentSection(f) {
     parts.push(f.slider(["environment", "reflect", "strength"], ggx ? "Environment light strength (image-based lighting)" : "Mirror reflection strength", { min: 0, max: 1, step: 0.01, fallback: 0 }));
     parts.push(f.color(["environment", "reflect", "tint"], ggx ? "Environment light tint" : "Reflection tint (the lecture's gold: 0.95 0.80 0.45)", f.schema.defaults("Reflect").tint));
   }
-  return f.section("Environment", ...parts);
+  return f.section({ title: "Environment (cubemap, skybox, reflection)", advanced: true, key: "environment" }, ...parts);
 }

@@ -1,5 +1,6 @@
 // The form's sections for what is drawn and from where: the mesh, the model transform and
-// the camera.  Each takes the form (its widgets, the schema, the assets) and returns a fieldset.
+// the camera.  Each takes the form (its widgets, the schema, the assets) and returns a fieldset
+// (or, for what a first-timer can leave alone, a collapsed section).
 
 import { assetLabel } from "./widgets.js";
 
@@ -28,7 +29,7 @@ export function meshSection(f) {
 }
 
 export function modelSection(f) {
-  return f.section("Model transform (M = T·Rz·Ry·Rx·S)",
+  return f.section({ title: "Model transform (M = T·Rz·Ry·Rx·S)", advanced: true, key: "model" },
     f.vec3(["model", "translate"], "Translate"),
     f.vec3(["model", "rotate_deg"], "Rotate (degrees)"),
     f.vec3(["model", "scale"], "Scale"));
@@ -40,6 +41,7 @@ export function cameraSection(f) {
     f.vec3(["camera", "target"], "Target"),
     f.vec3(["camera", "up"], "Up"),
     f.number(["camera", "fov_y_deg"], "Vertical field of view (°)"),
-    f.number(["camera", "near"], "Near"),
-    f.number(["camera", "far"], "Far"));
+    f.section({ title: "Near and far planes", advanced: true, key: "camera.clip" },
+      f.number(["camera", "near"], "Near"),
+      f.number(["camera", "far"], "Far")));
 }

@@ -1,8 +1,10 @@
 // The form's controls, each bound to a JSON path of the scene.  Each control's wrapper (a
 // .field) carries data-loc (the path joined by "."), so an API error's loc finds it.  Enums
-// and defaults come from the schema; slider spans are the caller's choice.
+// and defaults come from the schema; slider spans are the caller's choice.  Each field's
+// label explains its term (glossary.js, by the field's path) on hover and focus.
 
 import { getPath, setPath, locKey, toHex, fromHex } from "../scene-path.js";
+import { attachTip, noteFor, termFor } from "../glossary.js";
 import { messageOf, showErrorAt } from "./errors.js";
 
 let uid = 0;
@@ -25,6 +27,11 @@ export class Widgets {
     this.getScene = getScene; // () => the scene object (mutated in place)
     this.onChange = onChange; // (structural, {path, continuous}) => void
     this.onUpload = async () => {};
+    this.opened = {}; // a collapsible section's key -> open, as the user left it (kept across renders)
+    this.lines = new Map(); // element -> (form) => its text: lines that follow the scene
+    // An edit that redraws nothing (a number typed) still rewrites those lines; the field's
+    // own listener has written the scene by the time the event bubbles here.
+    for (const type of ["input", "change"]) container.addEventListener(type, () => this.refreshNotes());
   }
 
   // The value at a path, else the given fallback, else the schema's default for it.
@@ -46,8 +53,39 @@ export class Widgets {
   }
 
   field(path, label, ...inputs) {
-    return el("div", { class: "field", dataset: { loc: locKey(path) } },
-      el("label", { for: inputs[0].id }, label), ...inputs, el("span", { class: "field-error", role: "alert" }));
+    const labelEl = el("label", { for: inputs[0].id }, label);
+    const f = el("div", { class: "field", dataset: { loc: locKey(path) } },
+      labelEl, ...inputs, el("span", { class: "field-error", role: "alert" }));
+    const text = termFor(path) ?? this.describe(path);
+    if (text) attachTip(labelEl, text, inputs);
+    // A line that follows the scene (a physical light's scale).
+    const note = noteFor(path);
+    if (note) f.insertBefore(this.line(() => note(this, path), "term-note", "span"), f.querySelector(".field-error"));
+    return f;
+  }
+
+  // A line whose words follow the scene: text(form) now, and again after every edit.
+  line(text, cls, tag = "p") {
+    const e = el(tag, { class: cls });
+    e.textContent = text(this) || "";
+    this.lines.set(e, text);
+    return e;
+  }
+
+  // The schema's own description of a field, for a term the glossary leaves out.
+  describe(path) {
+    try {
+      return this.schema.leaf(path, this.getScene())?.description;
+    } catch {
+      return undefined;
+    }
+  }
+
+  refreshNotes() {
+    for (const [e, text] of this.lines) {
+      if (e.isConnected) e.textContent = text(this) || "";
+      else this.lines.delete(e);
+    }
   }
 
   number(path, label, { min, max, step = "any", fallback, structural = false, write } = {}) {
@@ -106,6 +144,8 @@ export class Widgets {
       f.querySelectorAll("input[type=number]").forEach((inp, i) => { inp.value = rgb[i]; });
       this.set(path, rgb, false, true);
     });
+    const described = f.querySelector("input").getAttribute("aria-describedby");
+    if (described) picker.setAttribute("aria-describedby", described);
     f.insertBefore(picker, f.querySelector(".field-error"));
     return f;
   }
@@ -160,8 +200,21 @@ export class Widgets {
     return field;
   }
 
+  // A group of fields: a fieldset, always open; or, with {title, advanced: true, key}, a
+  // <details> closed at first (what a first-timer can leave for later), which stays as the
+  // user left it when the form is drawn again.  key (default: the title) also finds the
+  // summary's explanation in the glossary.
   section(title, ...children) {
-    return el("fieldset", {}, el("legend", {}, title), ...children);
+    const o = typeof title === "object" ? title : { title };
+    if (!o.advanced) return el("fieldset", {}, el("legend", {}, o.title), ...children);
+    const key = o.key || o.title;
+    const summary = el("summary", {}, o.title);
+    const d = el("details", { class: "section advanced", dataset: { section: key } }, summary, ...children);
+    d.open = this.opened[key] ?? false;
+    d.addEventListener("toggle", () => { this.opened[key] = d.open; });
+    const text = termFor(key);
+    if (text) attachTip(summary, text, [summary]);
+    return d;
   }
 }
 

@@ -22,7 +22,7 @@ def test_moving_the_shininess_slider_changes_pixels_and_json(page):
     applied = page.evaluate("() => window.__playground.applied")
     slider = field(page, "material.shininess").locator("input[type=range]")
     t0 = time.perf_counter()
-    slider.fill("20")
+    slider.fill("434")  # the log track (test_log_slider.py): position 434 of 1000 is n = 20
     page.wait_for_function(f"() => window.__playground.applied > {applied}")
     latency_ms = (time.perf_counter() - t0) * 1e3
     print(f"slider to new picture: {latency_ms:.0f} ms")
@@ -59,14 +59,14 @@ def test_each_light_type_shows_only_its_fields(page):
     page.click("#add-light")
     page.select_option("#add-light-type", "spot")
     page.click("#add-light")
-    wait_applied(page, "s.lights.length === 3")
-    directional = page.locator("fieldset:has(> legend:text('Light 2: directional'))")
-    spot = page.locator("fieldset:has(> legend:text('Light 3: spot'))")
+    wait_applied(page, "s.lights.length === 4")  # after the starting scene's point and spot
+    directional = page.locator("fieldset:has(> legend:text('Light 3: directional'))")
+    spot = page.locator("fieldset:has(> legend:text('Light 4: spot'))")
     assert directional.locator("text=c1 (constant)").count() == 0 and directional.locator("text=Cutoff").count() == 0
     assert spot.locator("text=Cutoff").count() == 1 and spot.locator("text=c1 (constant)").count() == 1
     assert spot.locator("canvas.spot-plot").count() == 1 and directional.locator("canvas").count() == 0
-    page.click("text=Remove light 2")
-    wait_applied(page, "s.lights.length === 2 && s.lights[1].type === 'spot'")
+    page.click("text=Remove light 3")
+    wait_applied(page, "s.lights.length === 3 && s.lights[2].type === 'spot'")
 
 
 def test_attenuation_plot_follows_the_constants(page):
@@ -89,6 +89,7 @@ def test_editing_the_json_updates_the_controls(page):
 def test_exposure_and_transform_come_from_the_schema_and_change_the_image(page):
     schema = page.evaluate("async () => (await (await fetch('/v1/schema')).json())")
     enum = schema["$defs"]["Output"]["properties"]["transform"]["enum"]
+    page.click("#controls summary:text-matches('^Output')")  # an advanced section, collapsed at first
     options = field(page, "output.transform").locator("option").all_inner_texts()
     assert options == enum == ["none", "srgb", "aces"]
     before = image_stats(page)
@@ -103,13 +104,14 @@ def test_exposure_and_transform_come_from_the_schema_and_change_the_image(page):
 def test_spot_plot_has_ticks_and_a_cutoff_marker(page):
     page.select_option('#controls .field[data-loc="lights.0.type"] select', "spot")
     wait_full(page, "s.lights[0].type === 'spot'")
-    plot = "#controls canvas.spot-plot"
-    assert page.get_attribute(plot, "data-ticks") == "0,30,60,90"
+    plot = '#controls fieldset:has(> legend:text("Light 1: spot")) canvas.spot-plot'
+    assert page.get_attribute(plot, "data-ticks") == "0,15,30,45"  # the axis fits the 30° cone
     assert float(page.get_attribute(plot, "data-marker")) == 30
     field(page, "lights.0.cutoff_deg").locator("input[type=number]").fill("12.5")
     wait_full(page, "s.lights[0].cutoff_deg === 12.5")
     assert float(page.get_attribute(plot, "data-marker")) == 12.5
-    assert float(page.get_attribute(plot, "data-object")) == 0  # the default spot points at the sphere
+    assert page.get_attribute(plot, "data-ticks") == "0,5,10,15,20"
+    assert float(page.get_attribute(plot, "data-object")) < 0.01  # the switched light is aimed at the sphere (to 4 digits)
 
 
 def test_the_mesh_menu_shows_the_mesh_chosen(page):
@@ -139,7 +141,9 @@ def test_every_menu_shows_what_was_picked(page):
     options: once the form is drawn again, the menu shows that option and the scene holds it."""
     page.select_option("#add-light-type", "spot")
     page.click("#add-light")
-    wait_applied(page, "s.lights.length === 2")
+    wait_applied(page, "s.lights.length === 3")  # after the starting scene's point and spot
+    # The advanced sections too: collapsed at first, they stay open once opened.
+    page.evaluate("() => document.querySelectorAll('#controls details').forEach(d => { d.open = true; })")
     # (The add-light menu only chooses what the button adds.)
     locs = page.eval_on_selector_all("#controls .field[data-loc] select:not(#add-light-type)",
                                      "els => els.map(e => e.closest('.field').dataset.loc)")

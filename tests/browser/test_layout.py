@@ -7,6 +7,7 @@ from tests.browser.playground import ARTIFACTS, field, open_page, wait_full
 
 
 def test_the_image_keeps_its_aspect_ratio(page):
+    page.click("#controls summary:text-matches('^Quality')")  # an advanced section: collapsed at first
     field(page, "width").locator("input").fill("256")
     wait_full(page, "s.width === 256 && s.height === 512")
     box = page.locator("#image").bounding_box()
