@@ -25,12 +25,13 @@ import { comparePanel } from "./app/compare.js";
 import { tradeoffPanel } from "./app/tradeoff-panel.js";
 import { assetsPanel } from "./app/assets-panel.js";
 import { session } from "./app/session.js";
+import { lectureMenu } from "./app/lecture.js";
 
 export { curlCommand } from "./app/toolbar.js";
 
 const schema = await SceneSchema.load(getJson);
 const hashed = readHash(location.hash);
-const state = createState(hashed.scene || schema.defaultScene());
+const state = createState(hashed.scene || schema.startingScene());
 const app = { schema, state, pg, dialects: dialectsOf(schema) };
 app.requests = requests(schema, state, app.dialects);
 app.form = new SceneForm($("controls"), schema, () => state.scene, (structural, info) => app.changed({ structural, ...info }));
@@ -46,6 +47,7 @@ app.tabs = tabs(() => app.shaderPanel.loadEditors());
 app.shaderPanel = shaderPanel(app);
 comparePanel(app);
 tradeoffPanel(app);
+lectureMenu(app);
 const assets = assetsPanel(app);
 
 async function loadAssets() {

@@ -68,10 +68,11 @@ function marker(f, t, label) {
   ctx.fillStyle = colours.text;
 }
 
-const fmt = (x) => (x >= 1000 || x < 0.01 ? x.toExponential(1) : String(Number(x.toPrecision(3))));
+const fmt = (x) => (x !== 0 && (x >= 1000 || x < 0.01) ? x.toExponential(1) : String(Number(x.toPrecision(3))));
 
-// f_a(d) on a log distance axis from 0.1 to the decade past both 10 and twice the light's
-// distance, with a marker at that distance: the lecture's min(1 / (c1 + c2 d + c3 d²), 1), or a
+// f_a(d) on a linear distance axis from 0 to the round number (1, 2 or 5 times a power of ten)
+// at or past twice the light's distance, so the marker where the light meets the object sits
+// in the plot's first half: the lecture's min(1 / (c1 + c2 d + c3 d²), 1), or a
 // falloff form (docs/models.md): windowed (Filament) clamp(1 − (d/r)⁴, 0, 1)² / max(d², 1e-4),
 // decay (three.js) 1 / max(d^decay, 0.01), windowed by the cutoff distance when it is > 0.
 export function attenuationAt(att, d, clamp = true) {
@@ -86,55 +87,72 @@ export function attenuationAt(att, d, clamp = true) {
   return clamp ? Math.min(1 / denom, 1) : 1 / denom;
 }
 
+// The round number (1, 2 or 5 × 10^k) at or above x.
+export function roundUp(x) {
+  const p = 10 ** Math.floor(Math.log10(x));
+  return [1, 2, 5, 10].map((m) => m * p).find((v) => v >= x * (1 - 1e-12));
+}
+
 export function plotAttenuation(canvas, att, lightDistance, clamp = true) {
   const f = frame(canvas);
-  const lo = -1, hi = Math.max(1, Math.ceil(Math.log10(Math.max(10, 2 * (lightDistance || 0)))));
-  const T = (d) => (Math.log10(d) - lo) / (hi - lo);
+  const end = lightDistance > 0 ? roundUp(2 * lightDistance) : 10;
+  const T = (d) => d / end;
   const ts = [], vs = [];
   for (let i = 0; i <= 200; i++) {
-    const e = lo + ((hi - lo) * i) / 200;
     ts.push(i / 200);
-    vs.push(Math.min(attenuationAt(att, 10 ** e, clamp), 1)); // the plot's axis ends at 1
+    vs.push(Math.min(attenuationAt(att, (end * i) / 200, clamp), 1)); // the plot's axis ends at 1
   }
   yTicks(f);
   const ticks = [];
-  for (let e = lo; e <= hi; e++) { const d = 10 ** e; ticks.push(d); xTick(f, T(d), fmt(d)); }
+  for (let k = 0; k <= 5; k++) { const d = Number(((end * k) / 5).toPrecision(6)); ticks.push(d); xTick(f, T(d), fmt(d)); }
   polyline(f, ts, vs, f.colours.a);
   f.ctx.fillText("f_a", PAD.left + 4, PAD.top + 8);
-  f.ctx.fillText("d (log)", f.w - 40, PAD.top + 8);
+  f.ctx.fillText("d", f.w - 16, PAD.top + 8);
   let value = null;
   if (lightDistance > 0) {
     value = attenuationAt(att, lightDistance, clamp);
-    marker(f, T(Math.min(Math.max(lightDistance, 0.1), 10 ** hi)), `d = ${fmt(lightDistance)}: f_a = ${fmt(value)}`);
+    marker(f, T(lightDistance), `d = ${fmt(lightDistance)}: f_a = ${fmt(value)}`);
   }
-  Object.assign(canvas.dataset, { ticks: ticks.join(","), marker: lightDistance ? String(lightDistance) : "", value: value ?? "", axis: "log" });
-  canvas.setAttribute("aria-label", `f_a(d) for this light, log distance axis from 0.1 to ${fmt(10 ** hi)}` +
+  Object.assign(canvas.dataset, { ticks: ticks.join(","), marker: lightDistance ? String(lightDistance) : "", value: value ?? "", axis: "linear" });
+  canvas.setAttribute("aria-label", `f_a(d) for this light, distance axis from 0 to ${fmt(end)}` +
     (value != null ? `; at the object, d = ${fmt(lightDistance)}, f_a = ${fmt(value)}` : ""));
   return vs;
 }
 
-// f_spot over the angle from the axis, 0..90°: cos^e inside the cutoff, 0 outside; markers at
-// the cutoff and at the angle where the object is.
+// The spot's angle axis: the first of these spans (with its tick step) that holds one and a
+// half times the cutoff, so a small cone is not squashed into the left of a 0–90° axis.
+const SPOT_AXES = [[5, 1], [10, 2], [15, 5], [20, 5], [30, 10], [45, 15], [60, 20], [90, 30]];
+
+// f_spot over the angle from the axis, 0 to the span that fits the cutoff: cos^e inside the
+// cutoff, 0 outside; markers at the cutoff and at the angle where the object is (named at the
+// axis's end when it lies past it).
 export function plotSpot(canvas, cutoffDeg, exponent, objectDeg) {
   const f = frame(canvas);
+  const [end, step] = SPOT_AXES.find(([a]) => a >= 1.5 * cutoffDeg) || SPOT_AXES[SPOT_AXES.length - 1];
+  const falloff = (a) => (a <= cutoffDeg ? (exponent === 0 ? 1 : Math.pow(Math.max(Math.cos((a * Math.PI) / 180), 0), exponent)) : 0);
   const ts = [], vs = [];
-  for (let i = 0; i <= 180; i++) {
-    const a = i / 2;
-    ts.push(a / 90);
-    const c = Math.cos((a * Math.PI) / 180);
-    vs.push(a <= cutoffDeg ? (exponent === 0 ? 1 : Math.pow(Math.max(c, 0), exponent)) : 0);
+  for (let i = 0; i <= 360; i++) {
+    const a = (end * i) / 360;
+    ts.push(a / end);
+    vs.push(falloff(a));
   }
   yTicks(f);
-  for (const a of [0, 30, 60, 90]) xTick(f, a / 90, `${a}°`);
+  const ticks = [];
+  for (let a = 0; a <= end; a += step) { ticks.push(a); xTick(f, a / end, `${a}°`); }
   polyline(f, ts, vs, f.colours.b);
   f.ctx.fillText("f_spot", PAD.left + 4, PAD.top + 8);
-  marker(f, Math.min(cutoffDeg, 90) / 90, `cutoff ${fmt(cutoffDeg)}°`);
-  if (objectDeg != null && objectDeg <= 90) {
+  marker(f, Math.min(cutoffDeg, end) / end, `cutoff ${fmt(cutoffDeg)}°`);
+  if (objectDeg != null && objectDeg <= end) {
     f.ctx.fillStyle = f.colours.mark;
-    f.ctx.beginPath(); f.ctx.arc(f.X(objectDeg / 90), f.Y(objectDeg <= cutoffDeg ? Math.pow(Math.cos((objectDeg * Math.PI) / 180), exponent) : 0), 3, 0, 2 * Math.PI); f.ctx.fill();
+    f.ctx.beginPath(); f.ctx.arc(f.X(objectDeg / end), f.Y(falloff(objectDeg)), 3, 0, 2 * Math.PI); f.ctx.fill();
+    f.ctx.fillStyle = f.colours.text;
+  } else if (objectDeg != null) {
+    const label = `object at ${Number(objectDeg.toFixed(1))}° →`;
+    f.ctx.fillText(label, f.w - PAD.right - f.ctx.measureText(label).width, PAD.top + 20);
   }
-  Object.assign(canvas.dataset, { ticks: "0,30,60,90", marker: String(cutoffDeg), object: objectDeg != null ? String(objectDeg) : "" });
-  canvas.setAttribute("aria-label", `spot falloff across the cone: cutoff ${fmt(cutoffDeg)}°, exponent ${exponent}`);
+  Object.assign(canvas.dataset, { ticks: ticks.join(","), axisEnd: String(end), marker: String(cutoffDeg), object: objectDeg != null ? String(objectDeg) : "" });
+  canvas.setAttribute("aria-label", `spot falloff across the cone, angle axis 0 to ${end}°: cutoff ${fmt(cutoffDeg)}°, exponent ${exponent}` +
+    (objectDeg != null ? `; the object is ${Number(objectDeg.toFixed(1))}° off the axis` : ""));
   return vs;
 }
 

@@ -10,11 +10,11 @@ from tests.browser.playground import field, wait_applied
 def test_error_shows_beside_the_control_and_the_image_stays(page):
     page.select_option("#add-light-type", "spot")
     page.click("#add-light")
-    wait_applied(page, "s.lights.length === 2")
+    wait_applied(page, "s.lights.length === 3")  # after the starting scene's point and spot
     src = page.get_attribute("#image", "src")
-    field(page, "lights.1.cutoff_deg").locator("input[type=number]").fill("120")
-    page.wait_for_function("() => document.querySelector('.field[data-loc=\"lights.1.cutoff_deg\"] .field-error').textContent.length > 0")
-    assert "90" in field(page, "lights.1.cutoff_deg").locator(".field-error").inner_text()
+    field(page, "lights.2.cutoff_deg").locator("input[type=number]").fill("120")
+    page.wait_for_function("() => document.querySelector('.field[data-loc=\"lights.2.cutoff_deg\"] .field-error').textContent.length > 0")
+    assert "90" in field(page, "lights.2.cutoff_deg").locator(".field-error").inner_text()
     assert page.get_attribute("#image", "src") == src
 
 

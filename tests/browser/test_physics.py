@@ -41,20 +41,22 @@ def test_the_form_and_plot_show_the_attenuation_the_server_applies(page):
 
     plot = "#controls canvas.attenuation-plot"
     assert constants() == [1, 0, 0]
+    d2 = sum(x * x for x in wait_full(page)["lights"][0]["position"])  # the starting light: 17
     d = float(page.get_attribute(plot, "data-marker"))
-    assert abs(d - math.sqrt(3) * 100) < 0.01  # the marker sits at the light's real distance
-    assert page.get_attribute(plot, "data-ticks") == "0.1,1,10,100,1000" and page.get_attribute(plot, "data-axis") == "log"
+    assert abs(d - math.sqrt(d2)) < 0.01  # the marker sits at the light's real distance
+    # A linear axis to the round number past twice the distance (8.2: 10).
+    assert page.get_attribute(plot, "data-ticks") == "0,2,4,6,8,10" and page.get_attribute(plot, "data-axis") == "linear"
     assert float(page.get_attribute(plot, "data-value")) == 1
     page.select_option('#controls .field[data-loc="lighting"] select', "ggx")
     scene = wait_full(page, "s.lighting === 'ggx'")
     assert constants() == [0, 0, 1]
     assert "inverse square" in page.inner_text('#controls .attenuation-origin')
-    assert abs(float(page.get_attribute(plot, "data-value")) - 1 / 30000) < 1e-7
+    assert abs(float(page.get_attribute(plot, "data-value")) - 1 / d2) < 1e-7
     # The light is physically sensible by the server's default intensity, π·d² (docs/models.md):
     # the playground changes no colour and shows the value the server applies.
     assert "diffuse" not in scene["lights"][0] and "specular" not in scene["lights"][0]
     shown = float(field(page, "lights.0.diffuse").locator("input[type=number]").first.input_value())
-    assert abs(shown - math.pi * 30000) / (math.pi * 30000) < 1e-3
+    assert abs(shown - math.pi * d2) / (math.pi * d2) < 1e-3
     assert "π·d²" in page.inner_text("#lights-note")
     assert "attenuation" not in scene["lights"][0]  # the server's own default applies
     # Editing one constant writes all three, so the others stay what was shown.
@@ -93,14 +95,14 @@ def test_what_the_server_owns_is_read_from_the_schema(server, browser, request):
 
     assert served["own"]["physical_models"] != served["served"]["physical_models"]
     plot = "#controls canvas.attenuation-plot"
-    # ggx: the served default (c3 = 1e-5) and, unclamped, f_a(d) = 1/(1e-5·d²) = 10/3 at d² = 30000.
+    # ggx: the served default (c3 = 1e-5) and, unclamped, f_a(d) = 1/(1e-5·d²) at the starting light's d².
     page.select_option('#controls .field[data-loc="lighting"] select', "ggx")
-    wait_full(page, "s.lighting === 'ggx'")
+    d2 = sum(x * x for x in wait_full(page, "s.lighting === 'ggx'")["lights"][0]["position"])
     assert constants() == [0, 0, 1e-5]
     assert "0.00001·d²" in page.inner_text("#controls .attenuation-origin")
-    assert abs(float(page.get_attribute(plot, "data-value")) - 10 / 3) < 1e-9
+    assert abs(float(page.get_attribute(plot, "data-value")) - 1 / (1e-5 * d2)) < 1e-9 * 1 / (1e-5 * d2)
     shown = float(field(page, "lights.0.diffuse").locator("input[type=number]").first.input_value())
-    assert abs(shown - math.pi * 0.3) < 1e-3  # the default intensity π / f_a(d), unclamped
+    assert abs(shown - math.pi * 1e-5 * d2) < 1e-3 * math.pi * 1e-5 * d2  # the default intensity π / f_a(d), unclamped
     # normalized_phong is not physically based by this schema: the lecture's default applies.
     page.select_option('#controls .field[data-loc="lighting"] select', "normalized_phong")
     wait_full(page, "s.lighting === 'normalized_phong'")
