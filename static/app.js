@@ -17,6 +17,7 @@ import { imageBox } from "./app/image.js";
 import { apiErrors } from "./app/errors.js";
 import { livePreview } from "./app/preview.js";
 import { orbitControls } from "./app/orbit.js";
+import { lightHandle } from "./app/light-handle.js";
 import { toolbar } from "./app/toolbar.js";
 import { tabs } from "./app/tabs.js";
 import { explainPage } from "./glossary.js";
@@ -41,6 +42,7 @@ app.image = imageBox(app);
 app.showApiError = apiErrors(app);
 app.live = livePreview(app);
 orbitControls(app);
+app.lightHandle = lightHandle(app);
 toolbar(app);
 explainPage(); // the page's own terms (data-term): their one-line explanations
 app.tabs = tabs(() => app.shaderPanel.loadEditors());

@@ -38,3 +38,34 @@ export function zoom(camera, deltaY) {
   const scale = r / len(offset);
   return { ...camera, eye: round(add(target, offset.map((x) => x * scale))) };
 }
+
+// The service's view and projection (gluLookAt and gluPerspective, server/geometry/
+// transforms.py; the same rays as server/reference/camera.py): forward f = target − eye,
+// side s = f × up, up u = s × f.  A point's image position is (x, y) in [0, 1] across and
+// down the picture, and its depth the distance in front of the eye along f (≤ 0: behind).
+const dot = (a, b) => a.reduce((s, x, i) => s + x * b[i], 0);
+const cross = (a, b) => [a[1] * b[2] - a[2] * b[1], a[2] * b[0] - a[0] * b[2], a[0] * b[1] - a[1] * b[0]];
+const unit = (a) => a.map((x) => x / len(a));
+
+function basis(camera) {
+  const eye = camera.eye || DEFAULT.eye;
+  const f = unit(sub(camera.target || DEFAULT.target, eye));
+  const s = unit(cross(f, camera.up || [0, 1, 0]));
+  return { eye, f, s, u: cross(s, f), t: Math.tan(((camera.fov_y_deg ?? 45) * Math.PI) / 360) };
+}
+
+export function project(camera, point, aspect) {
+  const { eye, f, s, u, t } = basis(camera);
+  const d = sub(point, eye);
+  const depth = dot(d, f);
+  const ndcX = dot(d, s) / (depth * t * aspect), ndcY = dot(d, u) / (depth * t);
+  return { x: (ndcX + 1) / 2, y: (1 - ndcY) / 2, depth };
+}
+
+// The point at image position (x, y) and the given depth: the inverse of project, so a
+// point dragged across the picture stays in its plane parallel to the image plane.
+export function unproject(camera, x, y, depth, aspect) {
+  const { eye, f, s, u, t } = basis(camera);
+  const sx = (2 * x - 1) * depth * t * aspect, uy = (1 - 2 * y) * depth * t;
+  return round(eye.map((e, i) => e + depth * f[i] + sx * s[i] + uy * u[i]));
+}

@@ -2,6 +2,7 @@
 // parameters), and the maps (diffuse texture, normal map, bump map) with an upload.
 
 import { assetLabel, el } from "./widgets.js";
+import { logSlider } from "./log-slider.js";
 
 export function materialSection(f) {
   const lighting = f.value(["lighting"]);
@@ -33,7 +34,8 @@ export function materialSection(f) {
   ];
   if (!["ggx", "cel", "lambert", "unlit"].includes(lighting)) {
     parts.push(f.color(["material", "specular"], "k_s (specular)"));
-    parts.push(f.slider(["material", "shininess"], "Shininess n", { min: 0, max: 1000, step: 1 }));
+    // On a log track: 1–100, where the lecture's highlights are, take two thirds of it.
+    parts.push(logSlider(f, ["material", "shininess"], "Shininess n", { max: 1000 }));
   }
   if (lighting === "ggx") {
     parts.push(f.slider(["material", "roughness"], "Roughness", { min: 0, max: 1, step: 0.01 }));
