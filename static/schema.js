@@ -193,6 +193,6 @@ export class SceneSchema {
 }
 
 export const STARTING_LIGHTS = [
-  { type: "point", position: [2, 2, 3] },
+  { type: "point", position: [2, 2, 2] },
   { type: "spot", position: [-2, -1, 4], direction: [2, 1, -4], cutoff_deg: 8 },
 ];

@@ -7,6 +7,7 @@ import { messageOf } from "../form.js";
 import { decodeShader } from "../share.js";
 import { showMetrics } from "./compare.js";
 import { $, fillChoices, say } from "./dom.js";
+import { addHeatmapScale } from "../heatmap-scale.js";
 
 // app: {state, schema, dialects, requests, changed, saveHash, showApiError, tabs, pg};
 // returns {loadEditors, showCompileErrors, refreshComposed, restore}.
@@ -14,6 +15,7 @@ export function shaderPanel(app) {
   const { state, pg, dialects } = app;
   let editors = null; // loaded lazily with CodeMirror
   let shown = { errors: [], type: null }; // the last answer's shader errors
+  addHeatmapScale($("heatmap"), "Your shader against the built-in as FLIP sees it: each pixel from 0 (black: no visible difference) to 1 (pale yellow: the most visible).");
 
   async function loadEditors() {
     if (editors) return editors;

@@ -52,6 +52,10 @@ def test_the_lecture_example_renders_and_matches_the_builtin(page):
     page.click("#compare")
     page.wait_for_selector("#metrics:not([hidden])")
     assert float(page.inner_text("#m-flip")) == 0.0 and page.inner_text("#m-max") == "0"
+    # The heatmap says what it shows, with the colour bar under it (static/heatmap-scale.js).
+    figure = page.locator("figure:has(#heatmap)")
+    assert figure.is_visible() and "FLIP" in figure.locator("figcaption").inner_text()
+    assert figure.locator("canvas").count() == 1
     page.select_option("#variant", "phong")
     page.click("#compare")
     page.wait_for_function("() => document.getElementById('m-max').textContent !== '0'")

@@ -210,10 +210,12 @@ def position_sliders_move_the_light(page):
     ranges, boxes = row.locator("input[type=range]"), row.locator("input[type=number]")
     assert ranges.count() == 3 and boxes.count() == 3
     lo, hi = float(ranges.nth(0).get_attribute("min")), float(ranges.nth(0).get_attribute("max"))
-    assert lo <= -1.5 * math.sqrt(17) and hi >= 1.5 * math.sqrt(17), (lo, hi)
+    start = json.loads(page.input_value("#scene"))["lights"][0]["position"]
+    reach = 1.5 * max(math.dist(start, (0, 0, 0)), 3.0)  # the light's distance or the camera's (3)
+    assert lo <= -reach and hi >= reach, (lo, hi, reach)
     ranges.nth(0).fill("-1")
     scene = wait_full(page, "s.lights[0].position[0] === -1")
-    assert scene["lights"][0]["position"] == [-1, 2, 3] and boxes.nth(0).input_value() == "-1"
+    assert scene["lights"][0]["position"] == [-1, *start[1:]] and boxes.nth(0).input_value() == "-1"
     boxes.nth(1).fill("1.5")
     wait_full(page, "s.lights[0].position[1] === 1.5")
     assert ranges.nth(1).input_value() == "1.5"
