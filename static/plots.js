@@ -155,31 +155,3 @@ export function plotSpot(canvas, cutoffDeg, exponent, objectDeg) {
     (objectDeg != null ? `; the object is ${Number(objectDeg.toFixed(1))}° off the axis` : ""));
   return vs;
 }
-
-// The trade-off plot: time (x) against RMSE (y), both on log axes; the frontier joined.
-// Returns the points' canvas positions, for picking by click.
-export function plotTradeoff(canvas, points, frontier, picked = -1) {
-  const ctx = canvas.getContext("2d");
-  const w = canvas.width, h = canvas.height, pad = 48;
-  ctx.clearRect(0, 0, w, h);
-  const lx = points.map((p) => Math.log10(p.time_ms)), ly = points.map((p) => Math.log10(Math.max(p.rmse, 1e-3)));
-  const span = (v) => { const lo = Math.min(...v), hi = Math.max(...v); return [Math.floor(lo * 2) / 2, Math.max(Math.ceil(hi * 2) / 2, Math.floor(lo * 2) / 2 + 0.5)]; };
-  const [x0, x1] = span(lx), [y0, y1] = span(ly);
-  const X = (v) => pad + ((v - x0) / (x1 - x0)) * (w - 2 * pad);
-  const Y = (v) => h - pad - ((v - y0) / (y1 - y0)) * (h - 2 * pad);
-  const colours = palette(canvas); ctx.strokeStyle = colours.axis; ctx.fillStyle = colours.text; ctx.font = "11px sans-serif";
-  ctx.strokeRect(pad, pad, w - 2 * pad, h - 2 * pad);
-  for (let e = Math.ceil(x0); e <= x1; e++) ctx.fillText(`${10 ** e} ms`, X(e) - 12, h - pad + 14);
-  for (let e = Math.ceil(y0); e <= y1; e++) ctx.fillText(`${10 ** e}`, 4, Y(e) + 4);
-  ctx.fillText("render time (median, log)", w / 2 - 60, h - 8);
-  ctx.save(); ctx.translate(12, h / 2 + 40); ctx.rotate(-Math.PI / 2); ctx.fillText("RMSE, 1/255 (log)", 0, 0); ctx.restore();
-  ctx.strokeStyle = "#c33"; ctx.beginPath();
-  frontier.forEach((i, k) => (k ? ctx.lineTo(X(lx[i]), Y(ly[i])) : ctx.moveTo(X(lx[i]), Y(ly[i]))));
-  ctx.stroke();
-  const at = points.map((_, i) => [X(lx[i]), Y(ly[i])]);
-  at.forEach(([x, y], i) => {
-    ctx.fillStyle = i === picked ? "#06c" : points[i].pareto ? "#c33" : "#999";
-    ctx.beginPath(); ctx.arc(x, y, i === picked ? 6 : 3.5, 0, 2 * Math.PI); ctx.fill();
-  });
-  return at;
-}
