@@ -8,6 +8,9 @@ the image), each for --seconds, a pointer move every 16 ms.  The page records wh
 input changed the scene (its version) and when each image was shown (decoded, on screen),
 so that the figures are the page's own:
 
+* time to first image: from navigation start to the first full-quality image shown, on a
+  fresh tab (a new browser context: nothing cached); "cold" is the service's first page
+  (its programs compiled then), "warm" the median of --runs fresh tabs after it;
 * images/s: new images shown during the drag, over its duration;
 * input to image: for every input, the time until an image of that state or a newer one is
   shown (p50, p95);
@@ -46,6 +49,9 @@ RELEASED = """() => new Promise((resolve) => {
   };
   check();
 })"""
+# When the first full-quality image was shown (ms since the tab's navigation began).
+FIRST = "() => { const f = window.__playground.live.stats.frames.find((x) => x[2]); return f ? f[1] : null; }"
+READY = "() => window.__playground && window.__playground.appliedFull > 0"
 SUMMARY = """([t0, t1]) => {
   const s = window.__playground.live.stats;
   const inputs = s.inputs.filter(([v, t]) => t >= t0 && t <= t1);
@@ -61,6 +67,18 @@ def pct(values, q):
         return float("nan")
     values = sorted(values)
     return values[min(len(values) - 1, int(round(q / 100 * (len(values) - 1))))]
+
+
+def first_image(browser, url: str) -> float:
+    """A fresh tab's time to its first full image."""
+    context = browser.new_context(viewport={"width": 1280, "height": 800})
+    try:
+        page = context.new_page()
+        page.goto(url)
+        page.wait_for_function(READY)
+        return page.evaluate(FIRST)
+    finally:
+        context.close()
 
 
 def gesture(page, kind: str, seconds: float) -> dict:
@@ -105,12 +123,15 @@ def main() -> None:
     tmp = Path(tempfile.mkdtemp(prefix="shadeplay-bench-"))
     server = LiveServer(workers=2, data_dir=tmp)
     results = {"slider": [], "orbit": []}
+    first: dict = {}
     try:
         with sync_playwright() as p:
             browser = p.chromium.launch(executable_path=CHROMIUM, args=FLAGS)
+            first["cold"] = first_image(browser, server.url + "/")
+            first["warm"] = [first_image(browser, server.url + "/") for _ in range(args.runs)]
             page = browser.new_page(viewport={"width": 1280, "height": 800})
             page.goto(server.url + "/")
-            page.wait_for_function("() => window.__playground && window.__playground.appliedFull > 0")
+            page.wait_for_function(READY)
             page.select_option("#preview-quality", args.preview)
             for kind in ("slider", "orbit"):
                 gesture(page, kind, warm_up)  # warm-up: the preview program and sizes
@@ -138,13 +159,15 @@ def main() -> None:
         }
         table.append(row)
     print(f"preview {args.preview}, {args.runs} runs of {args.seconds:g} s per gesture, 2 render processes")
+    print(f"time to first image: cold {first['cold']:.0f} ms (the service's first page), "
+          f"warm {statistics.median(first['warm']):.0f} ms (median of {len(first['warm'])} fresh tabs)")
     print("| gesture | images/s | inputs/s | input→image p50 | p95 | release→full (median, max) | fetch overhead p50 | renders in flight |")
     print("|---|---|---|---|---|---|---|---|")
     for r in table:
         print(f"| {r['gesture']} | {r['images_per_s']:.1f} | {r['inputs_per_s']:.0f} | {r['p50_ms']:.0f} ms | {r['p95_ms']:.0f} ms | "
               f"{r['release_to_full_ms']:.0f} ms, {r['release_to_full_max_ms']:.0f} ms | {r['transport_ms_p50']:.1f} ms | ≤ {r['max_inflight']} |")
     if args.json:
-        args.json.write_text(json.dumps({"table": table, "runs": results}, indent=1))
+        args.json.write_text(json.dumps({"first_image_ms": first, "table": table, "runs": results}, indent=1))
 
 
 if __name__ == "__main__":
