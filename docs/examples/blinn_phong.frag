@@ -37,17 +37,6 @@ struct SpotLight {
 uniform SpotLight u_spot[8];
 uniform int u_num_spot_lights;
 
-// Diffuse and specular of one light seen along L (Blinn-Phong).
-vec3 blinn_phong(vec3 N, vec3 L, vec3 V, vec3 light_diffuse, vec3 light_specular)
-{
-    vec3 H = normalize(L + V);
-    vec3 diffuse = max(dot(N, L), 0.0) * u_material.diffuse * light_diffuse;
-    vec3 specular = pow(max(dot(N, H), 0.0), u_material.shininess)
-                  * u_material.specular * light_specular;
-    if (dot(N, L) <= 0.0) specular = vec3(0.0);  // no highlight on the dark side
-    return diffuse + specular;
-}
-
 layout(location = 0) out vec4 color;
 
 void main(void)
@@ -59,16 +48,30 @@ void main(void)
     vec3 result = vec3(0.0);
     for (int i = 0; i < u_num_point_lights; ++i) {
         vec3 L = normalize(u_point[i].position - v_position);
-        result += u_material.ambient * u_point[i].ambient
-                + blinn_phong(N, L, V, u_point[i].diffuse, u_point[i].specular);
+        vec3 H = normalize(L + V);
+
+        // Compute the diffuse and specular components for each fragment
+        vec3 diffuse = max(dot(N, L), 0.0) * u_material.diffuse * u_point[i].diffuse;
+        vec3 specular = pow(max(dot(N, H), 0.0), u_material.shininess)
+                      * u_material.specular * u_point[i].specular;
+        if (dot(N, L) <= 0.0) specular = vec3(0.0);  // no highlight on the dark side
+
+        result += u_material.ambient * u_point[i].ambient + diffuse + specular;
     }
     for (int i = 0; i < u_num_spot_lights; ++i) {
-        // The lecture's spotlight: lit inside the cone, by max(-L.D, 0)^exponent.
         vec3 L = normalize(u_spot[i].position - v_position);
+        vec3 H = normalize(L + V);
+
+        // The lecture's spotlight: lit inside the cone, by max(-L.D, 0)^exponent
         float cos_angle = dot(-L, u_spot[i].direction);
         float spot = cos_angle >= u_spot[i].cos_cutoff ? pow(max(cos_angle, 0.0), u_spot[i].exponent) : 0.0;
-        result += u_material.ambient * u_spot[i].ambient
-                + spot * blinn_phong(N, L, V, u_spot[i].diffuse, u_spot[i].specular);
+
+        vec3 diffuse = max(dot(N, L), 0.0) * u_material.diffuse * u_spot[i].diffuse;
+        vec3 specular = pow(max(dot(N, H), 0.0), u_material.shininess)
+                      * u_material.specular * u_spot[i].specular;
+        if (dot(N, L) <= 0.0) specular = vec3(0.0);
+
+        result += u_material.ambient * u_spot[i].ambient + spot * (diffuse + specular);
     }
     color = vec4(clamp(result, 0.0, 1.0), 1.0);
 }

@@ -85,8 +85,13 @@ def test_a_typo_shows_its_first_error_with_the_cascade_folded_and_the_token_unde
     wait_errors(page)
     errors = page.evaluate("() => window.__playground.compileErrors")
     assert len(errors) >= 3 and "candidates are" in " ".join(e["message"] for e in errors)
+    # Lines of the example itself (1-based): the first use of N after its declaration, and
+    # the declaration.
+    lines = EXAMPLE.splitlines()
+    declared = next(i for i, s in enumerate(lines) if "vec3 N = normalize(" in s)
+    used = next(i for i in range(declared + 1, len(lines)) if "(N," in lines[i]) + 1
     items = top_items(page)
-    assert items[0].startswith("|fragment line 41: `N' undeclared"), items
+    assert items[0].startswith(f"|fragment line {used}: `N' undeclared"), items
     assert items[1].startswith("more-errors|"), items
     assert len(items) == 2
     summary = page.inner_text("#compile-errors details summary")
@@ -98,14 +103,14 @@ def test_a_typo_shows_its_first_error_with_the_cascade_folded_and_the_token_unde
     lists = [t for t in folded if "candidates" in t]
     assert lists and all(len(t) < 200 and "…" in t for t in lists), lists  # the overloads shortened
     assert not any("dvec4" in t for t in folded)
-    # Only the first error is marked, and only its token: the N of dot(N, L) on line 41.
-    line = EXAMPLE.splitlines()[40]
-    assert marked(page) == [("N", 41)] and line.index("N,") == errors[0]["column"] - 1
+    # Only the first error is marked, and only its token: the N of that first use.
+    line = lines[used - 1]
+    assert marked(page) == [("N", used)] and line.index("N,") == errors[0]["column"] - 1
     # A misspelt function: its name, not the line.
     compile_(page, EXAMPLE.replace("vec3 N = normalize(", "vec3 N = normalise("))
     wait_errors(page)
-    assert marked(page) == [("normalise", 32)]
-    assert top_items(page) == ["|fragment line 32: no function with name 'normalise'"]
+    assert marked(page) == [("normalise", declared + 1)]
+    assert top_items(page) == [f"|fragment line {declared + 1}: no function with name 'normalise'"]
 
 
 def test_an_interface_error_is_listed_beside_the_editor_at_each_name(page):
