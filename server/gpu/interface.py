@@ -24,7 +24,7 @@ from server.gpu.uniforms import scene_uniforms
 from server.scene.schema import Scene
 from server.shading.compose import program_source, student_version
 from server.shading.declarations import Declarations, parse
-from server.shading.dialects import Dialect, Missing, Sampler, other_dialect_name
+from server.shading.dialects import Dialect, Missing, Sampler, dialect_hint
 from server.shading.dialects.tables import MAX_LIGHTS
 from server.shading.features import FeatureKey
 
@@ -117,16 +117,14 @@ class _Sources:
 def _fix(name: str, d: Dialect) -> dict | None:
     """What to merge into the request's ``shader`` to supply ``name``: the dialect whose name
     it is (the entry's ``fix``; the playground applies it with one click), or None."""
-    other = other_dialect_name(_base(name), d)
-    return {"dialect": other[0].name} if other is not None else None
+    hint = dialect_hint(_base(name), d)
+    return hint[1] if hint is not None else None
 
 
 def _suggest(name: str, d: Dialect, candidates: list[str]) -> str | None:
-    other = other_dialect_name(_base(name), d)
-    if other is not None:
-        theirs, ours = other
-        use = f" or use `{ours}`" if ours else ""
-        return f'`{_base(name)}` is the {theirs.title} name: send "dialect": "{theirs.name}"{use}'
+    hint = dialect_hint(_base(name), d)
+    if hint is not None:
+        return hint[0]
     close = difflib.get_close_matches(name, candidates, n=1, cutoff=0.6)
     if not close:
         close = difflib.get_close_matches(_pattern(name), [_pattern(c) for c in candidates], n=1, cutoff=0.6)

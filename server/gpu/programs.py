@@ -18,6 +18,7 @@ from server.errors import ShadeplayError
 from server.lru import LRU
 from server.shading.compose import program_source
 from server.shading.declarations import parse, strip_comments
+from server.shading.dialects import Dialect, dialect_hint
 from server.shading.features import ProgramKey
 
 # Mesa: "0:12(5): error: `foo' undeclared"; other drivers write "ERROR: 0:12: ...".
@@ -78,6 +79,21 @@ def locate(errors: list[dict], sources: dict[str, str]) -> list[dict]:
     return errors
 
 
+_UNDECLARED = re.compile(r"^[`'\"]([A-Za-z_][A-Za-z0-9_]*)' undeclared")
+
+
+def name_dialects(errors: list[dict], current: Dialect) -> list[dict]:
+    """An identifier the compiler calls undeclared that another dialect supplies (three.js's
+    ``modelMatrix`` sent without ``dialect: "threejs"``): the error names that dialect, as
+    the interface check does for a name it cannot fill, with the ``fix`` that applies it."""
+    for e in errors:
+        m = _UNDECLARED.match(e["message"])
+        hint = dialect_hint(m.group(1), current) if m else None
+        if hint is not None:
+            e.update(name=m.group(1), suggestion=hint[0], fix=hint[1])
+    return errors
+
+
 class ProgramCache:
     def __init__(self, ctx: moderngl.Context, max_custom: int = 64) -> None:
         self.ctx = ctx
@@ -135,11 +151,12 @@ class ProgramCache:
                 raise  # a built-in program that does not compile is our bug
             errors = parse_gl_errors(str(exc)) or [{"stage": "link", "line": None, "column": None, "message": str(exc)[-500:]}]
             students = {st: src for st in ("vertex", "fragment") if (src := key.custom_source(st)) is not None}
-            errors = locate(errors, students)
+            errors = name_dialects(locate(errors, students), key.dialect_entry)
             first = errors[0]
             where = f"{first['stage']} shader line {first['line']}" if first["line"] else f"{first['stage']}"
+            hint = next((f" ({e['suggestion']})" for e in errors if e.get("fix")), "")
             raise ShadeplayError(
-                "shader_compile_error", f"the shader does not compile: {where}: {first['message']}", errors=errors
+                "shader_compile_error", f"the shader does not compile: {where}: {first['message']}{hint}", errors=errors
             ) from None
 
     def __len__(self) -> int:

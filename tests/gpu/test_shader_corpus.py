@@ -68,3 +68,28 @@ def test_margins(renderer, capsys):
     with capsys.disabled():
         print("\n" + "\n".join(f"{n}: FLIP {f:.2e} ({f / FLIP:.1%} of the threshold), max {m}/255" for n, f, m in rows))
     assert all(f <= FLIP for _, f, _ in rows)
+
+
+def test_a_compile_error_names_the_dialect_that_declares_the_name(renderer):
+    """Issue 28: three.js's vertex stage sent without its dialect fails to compile on
+    `modelMatrix' undeclared (three.js declares it in a prefix), and the error said nothing
+    of three.js.  Now the compile error names the dialect and carries the fix; the shader
+    with the fix merged in grades as the built-in model."""
+    submission, builtin = CORRECT["threejs/world_point"]
+    bare = {k: v for k, v in submission["shader"].items() if k != "dialect"}
+    with pytest.raises(ShadeplayError) as info:
+        renderer.render(scene(**SIZE, **dict(submission, shader=bare)))
+    err = info.value
+    assert err.type == "shader_compile_error"
+    named = [e for e in err.errors if e.get("name") == "modelMatrix"]
+    assert named and named[0]["fix"] == {"dialect": "threejs"} and '"dialect": "threejs"' in named[0]["suggestion"]
+    assert 'send "dialect": "threejs"' in err.message  # grading's reason is the message
+    # An undeclared name no dialect has gets no fix.
+    typo = dict(bare, vertex=bare["vertex"].replace("modelMatrix", "modelMatrx"))
+    with pytest.raises(ShadeplayError) as info:
+        renderer.render(scene(**SIZE, **dict(submission, shader=typo)))
+    assert not any(e.get("name") == "modelMatrx" or e.get("fix") == {"dialect": "threejs"} and "modelMatrx" in e["message"]
+                   for e in info.value.errors)
+    fixed = dict(bare, **named[0]["fix"])
+    c = compare(_pixels(renderer, builtin), _pixels(renderer, dict(submission, shader=fixed)))
+    assert passes("flip", c.flip, FLIP), c.flip

@@ -15,7 +15,8 @@ from server.scene.schema import DIALECTS as SCHEMA_DIALECTS
 from server.shading.dialects import glsl_cookbook, learnopengl, shadeplay, threejs, webgl
 from server.shading.dialects.dialect import Dialect, Missing, Sampler
 
-__all__ = ["DEFAULT", "DIALECTS", "Dialect", "Missing", "Sampler", "check_registry", "dialect", "other_dialect_name"]
+__all__ = ["DEFAULT", "DIALECTS", "Dialect", "Missing", "Sampler", "check_registry", "dialect", "dialect_hint",
+           "other_dialect_name"]
 
 REGISTERED: tuple[Dialect, ...] = tuple(m.DIALECT for m in (shadeplay, learnopengl, glsl_cookbook, webgl, threejs))
 
@@ -53,3 +54,14 @@ def other_dialect_name(name: str, current: Dialect) -> tuple[Dialect, str | None
             if word == name or ("." in word and word.split(".")[0] == name):
                 return d, current.concepts.get(concept)
     return None
+
+
+def dialect_hint(name: str, current: Dialect) -> tuple[str, dict] | None:
+    """Where ``name`` is another dialect's word: the sentence that says so, and the ``fix``
+    to merge into the request's ``shader`` (that dialect), for an error about ``name``."""
+    other = other_dialect_name(name, current)
+    if other is None:
+        return None
+    theirs, ours = other
+    use = f" or use `{ours}`" if ours else ""
+    return f'`{name}` is the {theirs.title} name: send "dialect": "{theirs.name}"{use}', {"dialect": theirs.name}
