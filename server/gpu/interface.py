@@ -21,7 +21,7 @@ import numpy as np
 
 from server.errors import ShadeplayError
 from server.gpu.uniforms import scene_uniforms
-from server.scene.schema import Scene
+from server.scene.schema import DirectionalLight, PointLight, Scene, SpotLight
 from server.shading.compose import program_source, student_version
 from server.shading.declarations import Declarations, parse
 from server.shading.dialects import Dialect, Missing, Sampler, dialect_hint
@@ -84,6 +84,47 @@ def supplied(scene: Scene, key: FeatureKey) -> dict[str, object]:
     d = key.dialect_entry
     own = d.uniforms(scene, key)
     return own if d.own_uniforms_only else {**scene_uniforms(scene), **own}
+
+
+# A light of each type, and how a student would write it, for asking which light a name
+# the dialect knows would be filled from (the scene lacks it: say so, not "did you mean").
+_PROBES = {
+    "spot": (SpotLight(type="spot", position=(0, 0, 3), direction=(0, 0, -1)),
+             '{"type": "spot", "position": [0, 0, 3], "direction": [0, 0, -1], "cutoff_deg": 20}'),
+    "directional": (DirectionalLight(type="directional", direction=(-1, -1, -1)),
+                    '{"type": "directional", "direction": [-1, -1, -1]}'),
+    "point": (PointLight(type="point", position=(2, 2, 2)), '{"type": "point", "position": [2, 2, 2]}'),
+}
+
+
+def _scene_lacks(name: str, scene: Scene, key: FeatureKey) -> str | None:
+    """Why the dialect does not fill ``name`` for this scene, where it would for another
+    scene's lights: the light type the scene lacks, or the type its first light should be."""
+    def fills(lights) -> bool:
+        entry = supplied(scene.model_copy(update={"lights": lights}), key).get(name)
+        return entry is not None and not isinstance(entry, Missing)
+
+    lights = list(scene.lights)
+    present = {light.type for light in lights}
+    for kind, (light, example) in _PROBES.items():
+        if kind not in present and fills(lights + [light]):
+            return (f"the {key.dialect_entry.title} interface fills it from the scene's {kind} light, and the scene "
+                    f"has none: add one to lights, e.g. {example}")
+    first = lights[0].type if lights else None
+    for kind, (light, example) in _PROBES.items():
+        if kind != first and fills([light] + lights):
+            return (f"the {key.dialect_entry.title} interface fills it from the scene's first light (lights[0]), "
+                    f"a {first} light here, which has no such field: make the first light a {kind} light, e.g. {example}")
+    return None
+
+
+def _kind(entry) -> str | None:
+    """The GLSL type of a table entry (None: a name this scene cannot fill)."""
+    if isinstance(entry, Missing):
+        return None
+    if isinstance(entry, Sampler):
+        return "samplerCube" if entry.kind == "cube" else "sampler2D"
+    return _value_type(entry)
 
 
 # --- the check -------------------------------------------------------------------
@@ -235,7 +276,9 @@ def _uniforms(program, key: FeatureKey, scene: Scene, d: Dialect, sources: _Sour
     own = dict(scene.shader.uniforms or {}) if scene.shader else {}
     values: dict[str, object] = {}
     samplers: dict[str, Sampler] = {}
-    candidates = [n.removesuffix("#sampler") for n, v in table.items() if not isinstance(v, Missing)] + list(own)
+    # A suggestion names a uniform of the same GLSL type (a vec3 is never "did you mean" a mat4).
+    kinds = {n.removesuffix("#sampler"): _kind(v) for n, v in table.items()}
+    kinds.update({n: _value_type(v) for n, v in own.items()})
     active: dict[str, str] = {}
     slots = {_pattern(n) for n in table if "[" in n}
     for name in program:
@@ -265,10 +308,13 @@ def _uniforms(program, key: FeatureKey, scene: Scene, d: Dialect, sources: _Sour
             _error(errors, stage, name, line, col,
                    f"`{name}` is past the interface's {MAX_LIGHTS} slots of `{_base(name)}`",
                    f"declare `{_base(name)}[{MAX_LIGHTS}]` (or fewer) and loop to the scene's light count")
+        elif entry is None and (lacks := _scene_lacks(name, scene, key)) is not None:
+            _error(errors, stage, name, line, col, f"`{name}` ({gl_type}) cannot be filled for this scene: {lacks}", None)
         elif entry is None:
+            same_kind = [c for c, k in kinds.items() if k == gl_type]
             _error(errors, stage, name, line, col,
                    f"`{name}` ({gl_type}) is not supplied by the {d.title} interface: it would stay 0",
-                   _suggest(name, d, candidates) or f'give it a value in shader.uniforms["{name}"]', fix=_fix(name, d))
+                   _suggest(name, d, same_kind) or f'give it a value in shader.uniforms["{name}"]', fix=_fix(name, d))
         elif isinstance(entry, Missing):
             _error(errors, stage, name, line, col, f"`{name}` cannot be filled for this scene: {entry.reason}", None)
         elif isinstance(entry, Sampler):

@@ -158,3 +158,54 @@ def test_three_js_prelude_keeps_the_students_line_numbers(renderer):
         line = src.split("\n").index(next(l for l in src.split("\n") if "nope" in l)) + 1
         assert info.value.errors[0]["line"] == line, (head, info.value.errors)
         assert "nope" in info.value.errors[0]["message"]
+
+
+_LOGL_HEAD = "#version 330 core\nout vec4 FragColor;\nin vec3 FragPos;\nin vec3 Normal;\n"
+_LOGL_SPOT = _LOGL_HEAD + (
+    "struct Light { vec3 position; vec3 direction; float cutOff; vec3 diffuse; };\nuniform Light light;\n"
+    "void main() {\n    vec3 L = normalize(light.position - FragPos);\n"
+    "    float theta = dot(L, normalize(-light.direction));\n"
+    "    FragColor = vec4(light.diffuse * max(dot(normalize(Normal), L), 0.0) * (theta > light.cutOff ? 1.0 : 0.0), 1.0);\n}\n")
+_LOGL_DIR = _LOGL_HEAD + (
+    "struct DirLight { vec3 direction; vec3 diffuse; };\nuniform DirLight dirLight;\n"
+    "void main() { FragColor = vec4(dirLight.diffuse * max(dot(normalize(Normal), -dirLight.direction), 0.0), 1.0); }\n")
+
+
+def _interface_errors(renderer, **fields) -> dict[str, dict]:
+    with pytest.raises(ShadeplayError) as info:
+        renderer.render(scene(width=16, height=16, **fields))
+    assert info.value.type == "shader_interface_error"
+    return {e["name"]: e for e in info.value.errors}
+
+
+def test_a_name_the_scene_cannot_fill_says_which_light_it_lacks(renderer):
+    """Issue 28: a LearnOpenGL spot shader against a point light was told "`light.cutOff`
+    ... did you mean `light.diffuse`?", and `dirLight.direction` "did you mean
+    `light.position`?".  What the student needed: the first light is not a spot, and the
+    scene has no directional light.  Following the advice renders."""
+    point = [{"type": "point", "position": [1, 1, 2]}]
+    got = _interface_errors(renderer, lights=point, shader={"fragment": _LOGL_SPOT, "dialect": "learnopengl"})
+    for name in ("light.direction", "light.cutOff"):
+        assert "first light (lights[0]), a point light here" in got[name]["message"], got[name]
+        assert "make the first light a spot light" in got[name]["message"] and got[name]["suggestion"] is None
+    spot = [{"type": "spot", "position": [0, 0, 3], "direction": [0, 0, -1], "cutoff_deg": 20}]
+    assert renderer.render(scene(width=16, height=16, lights=spot, shader={"fragment": _LOGL_SPOT, "dialect": "learnopengl"})).covered > 0
+    got = _interface_errors(renderer, lights=point, shader={"fragment": _LOGL_DIR, "dialect": "learnopengl"})
+    for name in ("dirLight.direction", "dirLight.diffuse"):
+        assert "from the scene's directional light, and the scene has none: add one to lights" in got[name]["message"]
+        assert "did you mean" not in got[name]["message"]
+    lights = point + [{"type": "directional", "direction": [-1, -1, -1]}]
+    assert renderer.render(scene(width=16, height=16, lights=lights, shader={"fragment": _LOGL_DIR, "dialect": "learnopengl"})).covered > 0
+
+
+def test_a_suggestion_is_a_name_of_the_same_type(renderer):
+    """`u_lightColor` (vec3) was "did you mean `u_lighting_to_clip`?", a mat4.  A misspelt
+    float field still gets its float."""
+    frag = "#version 410 core\nin vec3 v_normal;\nuniform vec3 u_lightColor;\nout vec4 c;\nvoid main() { c = vec4(u_lightColor * v_normal, 1.0); }\n"
+    got = _interface_errors(renderer, shader={"fragment": frag})["u_lightColor"]
+    assert "u_lighting_to_clip" not in got["suggestion"] and 'shader.uniforms["u_lightColor"]' in got["suggestion"]
+    frag = ("#version 410 core\nin vec3 v_normal;\nstruct SpotLight { vec3 position; float cos_cutof; };\nuniform SpotLight u_spot[8];\n"
+            "out vec4 c;\nvoid main() { c = vec4(v_normal * u_spot[0].cos_cutof, 1.0); }\n")
+    spot = [{"type": "spot", "position": [0, 0, 3], "direction": [0, 0, -1]}]
+    got = _interface_errors(renderer, lights=spot, shader={"fragment": frag})["u_spot[0].cos_cutof"]
+    assert got["suggestion"] == "did you mean `u_spot[0].cos_cutoff`?"
