@@ -15,6 +15,7 @@ import numpy as np
 import pytest
 from scipy.optimize import minimize
 
+from server.geometry.transforms import look_at, perspective
 from tests.browser.playground import AXE, wait_full
 
 # How far (image pixels of 512) the brightest pixels' centre may sit from the closed-form
@@ -45,18 +46,10 @@ def teaching_scene(page, position=LIGHT, lights=None):
 
 
 def project(camera, point, width, height):
-    """(x, y) in image pixels (0 at the top left corner) and the depth in front of the eye."""
-    eye, target, up = (np.asarray(camera[k], float) for k in ("eye", "target", "up"))
-    f = (target - eye) / np.linalg.norm(target - eye)
-    s = np.cross(f, up)
-    s /= np.linalg.norm(s)
-    u = np.cross(s, f)
-    view = np.eye(4)
-    view[0, :3], view[1, :3], view[2, :3] = s, u, -f
-    view[:3, 3] = -view[:3, :3] @ eye
-    t = 1 / math.tan(math.radians(camera["fov_y_deg"]) / 2)
-    proj = np.zeros((4, 4))
-    proj[0, 0], proj[1, 1], proj[3, 2] = t * height / width, t, -1
+    """(x, y) in image pixels (0 at the top left corner) and the depth in front of the eye,
+    through the float64 camera of server/geometry (static/camera.js is what is tested)."""
+    view = look_at(camera["eye"], camera["target"], camera["up"])
+    proj = perspective(camera["fov_y_deg"], width / height, 0.1, 100.0)  # near and far: x and y do not depend on them
     clip = proj @ view @ np.append(np.asarray(point, float), 1)
     ndc = clip[:2] / clip[3]
     return (ndc[0] + 1) / 2 * width, (1 - ndc[1]) / 2 * height, clip[3]
