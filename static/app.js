@@ -49,7 +49,7 @@ app.tabs = tabs(() => app.shaderPanel.loadEditors());
 app.shaderPanel = shaderPanel(app);
 comparePanel(app);
 tradeoffPanel(app);
-lectureMenu(app);
+lectureMenu(app).catch((e) => app.showApiError(e)); // the menu's data did not load: said, the rest works
 const assets = assetsPanel(app);
 
 async function loadAssets() {

@@ -104,7 +104,7 @@ export const TERMS = {
   "copy-curl": "The exact POST /v1/render of this scene, as a shell command: it returns the same PNG bytes as the image shown.",
   "copy-link": "The page's address, which holds the scene and your shader: whoever opens it sees this image.",
   "download-json": "The scene as JSON: what an autograding script would POST to /v1/render.",
-  reset: "Back to the schema's default scene.",
+  reset: "Back to the scene the playground starts with (it asks first when you have a shader of your own).",
 };
 
 // The path's line: its own (indices as "*"), else its last key's.

@@ -24,11 +24,6 @@ const HEX =
 // The 256 colours, [r, g, b] in 0..255.
 export const MAGMA = Array.from({ length: 256 }, (_, i) => [0, 2, 4].map((k) => parseInt(HEX.substr(i * 6 + k, 2), 16)));
 
-// The colour of a FLIP error v in [0, 1], indexed as the server rounds (FLIP.h's colorMap).
-export function magmaAt(v) {
-  return MAGMA[Math.min(255, Math.max(0, Math.floor(v * 255 + 0.5)))];
-}
-
 const TICKS = [0, 0.25, 0.5, 0.75, 1];
 
 // A tick's place along the bar, in % of its width: the centre of the column its value maps to.

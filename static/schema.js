@@ -182,7 +182,7 @@ export class SceneSchema {
   // The scene the playground opens with (no scene in the address) and Reset goes back to:
   // the schema's defaults with lights that teach.  The contract's default light, 173 units
   // away, leaves f_a = 1 / (c1 + c2·d + c3·d²) nowhere to show anything (any c2 > 0 blackens
-  // the sphere) and its 30° spot covers the whole sphere.  So: a point light 4.1 units from
+  // the sphere) and its 30° spot covers the whole sphere.  So: a point light 3.5 units from
   // the sphere (c2 = 0.1 dims it to about 0.75, c2 = 1 to about 0.2) and a spot aimed at the
   // centre from 4.6 units, whose 8° cone lights a disc on the sphere's lower left, its edge in
   // view (docs/playground.md, "The starting scene").  The lights section says how this

@@ -39,9 +39,11 @@ def crash_hook(request: Request, settings) -> dict | None:
     raw = request.headers.get("x-shadeplay-test-sleep-s")
     if raw is not None:
         try:
-            debug["sleep_s"] = min(float(raw), 60.0)
+            debug["sleep_s"] = float(raw)
         except ValueError:
             raise ShadeplayError("validation_error", "X-Shadeplay-Test-Sleep-S is not a number") from None
+        if not 0.0 <= debug["sleep_s"] <= 60.0:  # NaN fails too
+            raise ShadeplayError("validation_error", "X-Shadeplay-Test-Sleep-S is 0 to 60 seconds")
     return debug or None
 
 

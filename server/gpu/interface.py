@@ -277,8 +277,10 @@ def _uniforms(program, key: FeatureKey, scene: Scene, d: Dialect, sources: _Sour
     values: dict[str, object] = {}
     samplers: dict[str, Sampler] = {}
     # A suggestion names a uniform of the same GLSL type (a vec3 is never "did you mean" a mat4).
-    kinds = {n.removesuffix("#sampler"): _kind(v) for n, v in table.items()}
-    kinds.update({n: _value_type(v) for n, v in own.items()})
+    # A name may be both (LearnOpenGL's material.diffuse: a vec3, or a sampler2D map).
+    kinds: dict[str, set] = {}
+    for n, v in [*table.items(), *own.items()]:
+        kinds.setdefault(n.removesuffix("#sampler"), set()).add(_kind(v))
     active: dict[str, str] = {}
     slots = {_pattern(n) for n in table if "[" in n}
     for name in program:
@@ -311,7 +313,7 @@ def _uniforms(program, key: FeatureKey, scene: Scene, d: Dialect, sources: _Sour
         elif entry is None and (lacks := _scene_lacks(name, scene, key)) is not None:
             _error(errors, stage, name, line, col, f"`{name}` ({gl_type}) cannot be filled for this scene: {lacks}", None)
         elif entry is None:
-            same_kind = [c for c, k in kinds.items() if k == gl_type]
+            same_kind = [c for c, k in kinds.items() if gl_type in k]
             _error(errors, stage, name, line, col,
                    f"`{name}` ({gl_type}) is not supplied by the {d.title} interface: it would stay 0",
                    _suggest(name, d, same_kind) or f'give it a value in shader.uniforms["{name}"]', fix=_fix(name, d))

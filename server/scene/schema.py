@@ -402,7 +402,7 @@ class Cel(Strict):
     """Quantised lighting: pow(max(N·L, 0), exponent) indexes a colour table (nearest)."""
 
     table: list[Color] | None = Field(None, min_length=1, max_length=256)
-    bands: Int | None = Field(None, ge=1, le=256, description="a table of k_d · (i + 1) / bands")
+    bands: Int | None = Field(None, ge=1, le=256, description="a table of k_d · (i + 1) / bands (k_d · i / bands with quantize floor)")
     quantize: Literal["ceil", "floor"] = Field(
         "ceil", description="bands' values: ceil, k_d · (i + 1) / bands (the brightest band is k_d); floor, "
                             "k_d · i / bands, the GLSL Cookbook's toon shader floor(x · bands) / bands (the first band black)")

@@ -67,12 +67,11 @@ export async function lectureMenu(app) {
   function choose(entry, index) {
     chosen = { entry, index };
     // The entry shows the built-in model: a student's shader stays in its tab, out of use.
-    if (app.state.shader.use) {
-      app.state.shader.use = false;
-      $("use-shader").checked = false;
-    }
+    // One undo step brings back both the scene and the shader's use (as Reset does).
+    const before = app.state.shader.use ? app.history.replaceShader({ use: false }) : null;
     app.state.scene = structuredClone(entry.variants[index].scene);
-    app.changed({ structural: true, path: ["lecture"], continuous: "new" });
+    app.history.record(["lecture"], "new", before && { shader: before });
+    app.changed({ structural: true, path: ["lecture"], record: false });
     title.textContent = entry.title;
     text.textContent = entry.text;
     variants.replaceChildren(entry.variants.length > 1 ? "Variants: " : "The scene: ",
@@ -131,7 +130,8 @@ export async function lectureMenu(app) {
     try {
       const answer = await (await postJson("/v1/bake", { scene, size: chosen.entry.bake.size })).json();
       app.state.scene = structuredClone(answer.scene);
-      app.changed({ structural: true, path: ["lecture"], continuous: "new" });
+      app.history.record(["lecture", "bake"], "new");
+      app.changed({ structural: true, path: ["lecture"], record: false });
       pg.lecture = { ...pg.lecture, baked: answer.asset.id };
       say(`Baked into ${answer.asset.width}×${answer.asset.height} map ${answer.asset.id.slice(0, 15)}…: the scene is now unlit and reads it. Undo brings the live scene back.`);
     } catch (e) {

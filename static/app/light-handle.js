@@ -81,7 +81,9 @@ export function lightHandle(app) {
     if (e.button !== 0 || handle.hidden) return;
     e.preventDefault();
     handle.focus({ preventScroll: true });
+    update(); // from the scene as it is now (an edit may not have an image yet)
     const h = pg.lightHandle;
+    if (!h) return;
     // The light moves with the pointer from where the handle is shown (grabbed off-centre,
     // it does not jump to the pointer).
     drag = { id: e.pointerId, depth: h.depth, x: shownAt(h.x, image.offsetWidth), y: shownAt(h.y, image.offsetHeight), px: e.clientX, py: e.clientY, moved: 0 };
@@ -102,7 +104,9 @@ export function lightHandle(app) {
 
   handle.addEventListener("keydown", (e) => {
     const k = { ArrowLeft: [-1, 0], ArrowRight: [1, 0], ArrowUp: [0, -1], ArrowDown: [0, 1] }[e.key];
-    if (!k || !pg.lightHandle) return;
+    if (!k) return;
+    update(); // from the scene as it is now
+    if (!pg.lightHandle) return;
     e.preventDefault();
     const step = PX_PER_KEY * (e.shiftKey ? 5 : 1), h = pg.lightHandle;
     moveTo(shownAt(h.x, image.offsetWidth) + (k[0] * step) / image.offsetWidth, shownAt(h.y, image.offsetHeight) + (k[1] * step) / image.offsetHeight, h.depth);

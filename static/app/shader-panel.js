@@ -102,13 +102,14 @@ export function shaderPanel(app) {
   }
 
   // A 422's `fix` merged into the shader (docs/api.md), then compiled and rendered.
+  // One undo step: Undo puts back the shader's fields as they were (the dialect, say).
   function applyFix(fix) {
-    for (const [k, v] of Object.entries(fix)) {
-      state.shader[k] = v && typeof v === "object" && !Array.isArray(v) ? { ...(state.shader[k] || {}), ...v } : v;
-    }
-    if (dialects && "dialect" in fix) $("dialect").value = state.shader.dialect;
+    const merged = Object.fromEntries(Object.entries(fix).map(([k, v]) =>
+      [k, v && typeof v === "object" && !Array.isArray(v) ? { ...(state.shader[k] || {}), ...v } : v]));
+    const before = app.history.replaceShader({ ...merged, use: true });
+    app.history.record(["shader", "fix"], "new", { shader: before });
     pg.fixesApplied = (pg.fixesApplied || 0) + 1;
-    runShader();
+    app.changed({ path: ["shader"], record: false });
   }
 
   function runShader() {

@@ -58,8 +58,8 @@ export function toolbar(app) {
   const { schema, pg } = app;
   const cleaned = () => app.requests.cleaned(app.state.scene);
   // The scene a page opens with: schema.js's starting scene (the schema's defaults with lights
-  // that teach), or the schema's defaults where there is none.
-  const startingScene = () => (schema.startingScene ? schema.startingScene() : schema.defaultScene());
+  // that teach).
+  const startingScene = () => schema.startingScene();
 
   // Reset: the scene a page opens with.  With a shader of the student's it asks first, as the
   // shader would otherwise still make the image; one step, so Undo brings both back together.

@@ -68,7 +68,7 @@ export function tradeoffPanel(app) {
 
   // The tooltip beside point i (canvas pixels scaled to the canvas's CSS size), or hidden.
   function tip(i) {
-    if (i < 0) { parts.tip.hidden = true; return; }
+    if (i < 0) { parts.tip.hidden = true; if (pg.tradeoff) pg.tradeoff.tip = -1; return; }
     const p = trade.data.points[i], [x, y] = trade.at[i];
     const sx = canvas.clientWidth / canvas.width, sy = canvas.clientHeight / canvas.height;
     parts.tip.replaceChildren(el("strong", { textContent: settingInWords(p.settings) }), el("br"),

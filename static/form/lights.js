@@ -210,7 +210,9 @@ export function convertLight(old, type, scene, schema) {
     if (type === "spot") light.direction = travels;
   } else {
     const position = old.position || schema.lightDefaults(old.type).position;
-    const toObject = unit(centre.map((c, k) => c - position[k]));
+    // A light at the object's centre points nowhere in particular: the type's default direction.
+    const away = centre.map((c, k) => c - position[k]);
+    const toObject = Math.hypot(...away) > 0 ? unit(away) : [...(d.direction || schema.lightDefaults("directional").direction)];
     if (type === "directional") light.direction = toObject;
     else {
       light.position = [...position];

@@ -39,11 +39,12 @@ export function shadingSection(f) {
 
 // Where cel's colours come from (docs/models.md, "cel"; the server's reflection_cel chunk):
 // a table indexed by tc = (N·L)^exponent, by default the lecture's four reds whatever the
-// material, or with bands n the material's k_d scaled by (i + 1)/n.
+// material, or with bands n the material's k_d scaled by (i + 1)/n (i/n with quantize "floor").
 function celNote(f) {
   const cel = f.value(["cel"], null) || {};
   const kd = (f.value(["material", "diffuse"]) || []).map((x) => Number(x.toPrecision(3))).join(", ");
   const colours = cel.table ? `this scene's own table of ${cel.table.length} colours (cel.table in the JSON); the material's k_d is not used`
+    : cel.bands && cel.quantize === "floor" ? `${cel.bands} bands of the material's k_d (${kd}): band i is k_d·i/${cel.bands} (quantize "floor", the GLSL Cookbook's toon), so the first band is black`
     : cel.bands ? `${cel.bands} bands of the material's k_d (${kd}): band i is k_d·(i + 1)/${cel.bands}, so the brightest band is k_d itself`
       : "the lecture's four reds, (0.267, 0, 0), (0.533, 0, 0), (0.8, 0, 0) and (1, 0, 0), whatever the material's k_d " +
         "(so changing k_d changes nothing); give a number of bands to shade in k_d instead: band i of n is k_d·(i + 1)/n";

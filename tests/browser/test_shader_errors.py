@@ -159,3 +159,7 @@ def test_the_suggested_dialect_is_applied_with_one_click(page):
     worst, rms = errors_255(image, ref.color * 255, mask)
     assert worst <= 1.5 and rms <= 0.6, (worst, rms)
     assert applied_scene(page)["shader"]["dialect"] == "learnopengl"
+    # Applying it is one undo step: Undo puts the dialect back (and the errors with it).
+    page.click("#undo")
+    wait_errors(page, "shader_interface_error")
+    assert page.input_value("#dialect") != "learnopengl"
