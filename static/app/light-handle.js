@@ -12,20 +12,16 @@ import { el } from "../form/widgets.js";
 
 // An arrow press moves the light this many CSS pixels of the image (Shift: five times).
 export const PX_PER_KEY = 10;
-const SIZE = 22; // the handle's diameter in CSS pixels
-const FILL = "rgba(255, 214, 64, 0.9)"; // a lamp's yellow; hollow when pinned to the edge
+
+const SIZE = 22; // the handle's diameter in CSS pixels, as css/lights.css draws it
 
 // app: {state, schema, live, changed, form, pg}; returns {update}.
 export function lightHandle(app) {
   const { pg } = app;
   const image = $("image");
   const handle = el("button", { type: "button", id: "light-handle", class: "light-handle", hidden: "" });
-  // Its few rules here: it has no stylesheet of its own.  A ring readable on any picture.
-  Object.assign(handle.style, {
-    position: "absolute", width: `${SIZE}px`, height: `${SIZE}px`, margin: `${-SIZE / 2}px 0 0 ${-SIZE / 2}px`,
-    padding: "0", borderRadius: "50%", border: "2px solid #fff", boxShadow: "0 0 0 2px #000",
-    background: FILL, cursor: "move", touchAction: "none", zIndex: "2",
-  });
+  // Its look is css/lights.css's .light-handle (a ring readable on any picture); only where
+  // it sits, and whether it is filled (inside the picture) or hollow (pinned), are set here.
   image.after(handle);
   let drag = null;
 
@@ -59,8 +55,7 @@ export function lightHandle(app) {
     pg.lightHandle = { light: t.i, x: p.x, y: p.y, depth: p.depth, inside, position: [...t.position] };
     handle.style.left = `${image.offsetLeft + shownAt(p.x, image.offsetWidth) * image.offsetWidth}px`;
     handle.style.top = `${image.offsetTop + shownAt(p.y, image.offsetHeight) * image.offsetHeight}px`;
-    handle.style.background = inside ? FILL : "transparent";
-    handle.style.borderStyle = inside ? "solid" : "dashed";
+    handle.classList.toggle("pinned", !inside);
     const name = `Light ${t.i + 1} (${t.light.type}) at (${t.position.map((x) => +x.toFixed(2)).join(", ")})${inside ? "" : ", outside the picture"}`;
     handle.setAttribute("aria-label", `${name}: drag, or use the arrow keys, to move it across the picture`);
     handle.title = `${name}: drag to move it across the picture (its depth stays)`;
