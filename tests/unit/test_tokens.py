@@ -111,8 +111,10 @@ def _add_many(settings: Settings, prefix: str, n: int) -> None:
 
 
 def test_two_processes_adding_at_once_lose_nothing(where):
-    """Writers serialise (the database's lock, the file's lock file): no add is lost."""
-    ctx = multiprocessing.get_context("fork")
+    """Writers serialise (the database's lock, the file's lock file): no add is lost.  Spawned,
+    not forked: a fork of the xdist worker copies whatever lock one of its threads holds at
+    that moment, and a child once waited on it for the whole 60 s (a full-suite run)."""
+    ctx = multiprocessing.get_context("spawn")
     procs = [ctx.Process(target=_add_many, args=(where, p, 40)) for p in "ab"]
     for p in procs:
         p.start()
