@@ -60,16 +60,21 @@ def wait_full(page, predicate_js: str = "true"):
     return applied_scene(page)
 
 
-# What the shown image holds, decoded in the page: the sphere's pixels are those that differ
-# from the background; V is the HSV value max(R, G, B), Y is Rec. 709 luminance; the
-# highlight is the pixels with G > 140 (the default k_d has G = 0.2, so only k_s gets there).
-IMAGE_STATS = """async () => {
+# The image shown, decoded in the page: the statements that leave its RGBA bytes in `d`
+# (and its width and height in `c`), for the page functions below and the tests' own.
+SHOWN_PIXELS = """\
     const img = document.getElementById('image');
     const bitmap = await createImageBitmap(await (await fetch(img.src)).blob());
     const c = new OffscreenCanvas(bitmap.width, bitmap.height), ctx = c.getContext('2d');
     ctx.drawImage(bitmap, 0, 0);
     const d = ctx.getImageData(0, 0, c.width, c.height).data;
-    const bg = JSON.parse(window.__playground.lastScene).background || [0.1, 0.1, 0.1];
+"""
+
+# What the shown image holds, decoded in the page: the sphere's pixels are those that differ
+# from the background; V is the HSV value max(R, G, B), Y is Rec. 709 luminance; the
+# highlight is the pixels with G > 140 (the default k_d has G = 0.2, so only k_s gets there).
+IMAGE_STATS = """async () => {
+""" + SHOWN_PIXELS + """    const bg = JSON.parse(window.__playground.lastScene).background || [0.1, 0.1, 0.1];
     let n = 0, v = 0, y = 0, hn = 0, hx = 0, hy = 0;
     for (let i = 0; i < d.length; i += 4) {
         const r = d[i], g = d[i + 1], b = d[i + 2];

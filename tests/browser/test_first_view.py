@@ -7,7 +7,7 @@ from __future__ import annotations
 
 import math
 
-from tests.browser.playground import axe_violations, field, wait_applied, wait_full
+from tests.browser.playground import SHOWN_PIXELS, axe_violations, field, wait_applied, wait_full
 
 SECTIONS = """() => [...document.querySelectorAll('#controls fieldset, #controls details')].map(e => ({
     kind: e.tagName.toLowerCase(), open: e.tagName === 'DETAILS' ? e.open : true,
@@ -142,12 +142,7 @@ def test_a_term_explains_itself_on_hover_and_on_keyboard_focus(page):
 
 
 CEL_PIXELS = """async () => {
-    const img = document.getElementById('image');
-    const bitmap = await createImageBitmap(await (await fetch(img.src)).blob());
-    const c = new OffscreenCanvas(bitmap.width, bitmap.height), ctx = c.getContext('2d');
-    ctx.drawImage(bitmap, 0, 0);
-    const d = ctx.getImageData(0, 0, c.width, c.height).data;
-    let lit = 0, red = 0, g = 0, b = 0;
+""" + SHOWN_PIXELS + """    let lit = 0, red = 0, g = 0, b = 0;
     for (let i = 0; i < d.length; i += 4) {
         const r = d[i];
         if (r < 60 || r > 240 || d[i + 1] > 240 || d[i + 2] > 240) continue;  // clear of the background, rounding and clipping

@@ -7,7 +7,7 @@ import json
 import subprocess
 from pathlib import Path
 
-from tests.browser.playground import axe_violations, drag, field, open_editor, type_shader, wait_applied, wait_full
+from tests.browser.playground import SHOWN_PIXELS, axe_violations, drag, field, open_editor, type_shader, wait_applied, wait_full
 
 # Shaders whose image is known without the renderer: every pixel of the object one colour.
 GREEN = "#version 410 core\nout vec4 c;\nvoid main() {\n    c = vec4(0.0, 1.0, 0.0, 1.0);\n}\n"
@@ -16,11 +16,7 @@ BLUE = "#version 410 core\nout vec4 c;\nvoid main() {\n    c = vec4(0.0, 0.0, 1.
 # The image shown, decoded: its size, the SHA-256 of its RGBA pixels, and the mean colour
 # (0-255) of the pixels that are not the background (the object's).
 DECODED = """async () => {
-    const bitmap = await createImageBitmap(await (await fetch(document.getElementById('image').src)).blob());
-    const c = new OffscreenCanvas(bitmap.width, bitmap.height), ctx = c.getContext('2d');
-    ctx.drawImage(bitmap, 0, 0);
-    const d = ctx.getImageData(0, 0, c.width, c.height).data;
-    const digest = Array.from(new Uint8Array(await crypto.subtle.digest('SHA-256', d)), (b) => b.toString(16).padStart(2, '0')).join('');
+""" + SHOWN_PIXELS + """    const digest = Array.from(new Uint8Array(await crypto.subtle.digest('SHA-256', d)), (b) => b.toString(16).padStart(2, '0')).join('');
     const bg = (JSON.parse(window.__playground.lastScene).background || [0.1, 0.1, 0.1]).map((x) => x * 255);
     let n = 0; const sum = [0, 0, 0];
     for (let i = 0; i < d.length; i += 4) {

@@ -16,7 +16,7 @@ import pytest
 from scipy.optimize import minimize
 
 from server.geometry.transforms import look_at, perspective
-from tests.browser.playground import AXE, wait_full
+from tests.browser.playground import AXE, SHOWN_PIXELS, wait_full
 
 # How far (image pixels of 512) the brightest pixels' centre may sit from the closed-form
 # highlight: measured 0.1–0.2 px at the three light positions below (an icosphere, MSAA 4).
@@ -73,12 +73,7 @@ def highlight(scene):
 # The shown image decoded in the page: the centre of the pixels within 2 of the brightest
 # green (the highlight's peak; pixel centres at +0.5).
 BRIGHTEST = """async () => {
-    const img = document.getElementById('image');
-    const bitmap = await createImageBitmap(await (await fetch(img.src)).blob());
-    const c = new OffscreenCanvas(bitmap.width, bitmap.height), ctx = c.getContext('2d');
-    ctx.drawImage(bitmap, 0, 0);
-    const d = ctx.getImageData(0, 0, c.width, c.height).data;
-    let max = 0;
+""" + SHOWN_PIXELS + """    let max = 0;
     for (let i = 1; i < d.length; i += 4) max = Math.max(max, d[i]);
     let n = 0, x = 0, y = 0;
     for (let i = 1; i < d.length; i += 4) if (d[i] >= max - 2) { const p = (i - 1) / 4; n++; x += p % c.width + 0.5; y += Math.floor(p / c.width) + 0.5; }
