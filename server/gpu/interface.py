@@ -97,25 +97,42 @@ _PROBES = {
 }
 
 
-def _scene_lacks(name: str, scene: Scene, key: FeatureKey) -> str | None:
-    """Why the dialect does not fill ``name`` for this scene, where it would for another
-    scene's lights: the light type the scene lacks, or the type its first light should be."""
-    def fills(lights) -> bool:
-        entry = supplied(scene.model_copy(update={"lights": lights}), key).get(name)
-        return entry is not None and not isinstance(entry, Missing)
+class _LightProbes:
+    """Why the dialect does not fill a name for this scene, where it would for another
+    scene's lights: the light type the scene lacks, or the type its first light should be.
+    The dialect's tables for those scenes are built once per check, at the first name that
+    needs them (a shader may declare hundreds of names the service does not fill)."""
 
-    lights = list(scene.lights)
-    present = {light.type for light in lights}
-    for kind, (light, example) in _PROBES.items():
-        if kind not in present and fills(lights + [light]):
-            return (f"the {key.dialect_entry.title} interface fills it from the scene's {kind} light, and the scene "
-                    f"has none: add one to lights, e.g. {example}")
-    first = lights[0].type if lights else None
-    for kind, (light, example) in _PROBES.items():
-        if kind != first and fills([light] + lights):
-            return (f"the {key.dialect_entry.title} interface fills it from the scene's first light (lights[0]), "
-                    f"a {first} light here, which has no such field: make the first light a {kind} light, e.g. {example}")
-    return None
+    def __init__(self, scene: Scene, key: FeatureKey) -> None:
+        self.scene, self.key = scene, key
+        self._tables: list[tuple[str, dict]] | None = None
+
+    def _build(self) -> list[tuple[str, dict]]:
+        scene, title = self.scene, self.key.dialect_entry.title
+        lights = list(scene.lights)
+        present = {light.type for light in lights}
+        first = lights[0].type if lights else None
+        tables = []
+        for kind, (light, example) in _PROBES.items():
+            if kind not in present:
+                why = f"the {title} interface fills it from the scene's {kind} light, and the scene has none: " \
+                      f"add one to lights, e.g. {example}"
+                tables.append((why, lights + [light]))
+        for kind, (light, example) in _PROBES.items():
+            if kind != first:
+                why = f"the {title} interface fills it from the scene's first light (lights[0]), a {first} light " \
+                      f"here, which has no such field: make the first light a {kind} light, e.g. {example}"
+                tables.append((why, [light] + lights))
+        return [(why, supplied(scene.model_copy(update={"lights": probe}), self.key)) for why, probe in tables]
+
+    def lacks(self, name: str) -> str | None:
+        if self._tables is None:
+            self._tables = self._build()
+        for why, table in self._tables:
+            entry = table.get(name)
+            if entry is not None and not isinstance(entry, Missing):
+                return why
+        return None
 
 
 def _kind(entry) -> str | None:
@@ -281,6 +298,7 @@ def _uniforms(program, key: FeatureKey, scene: Scene, d: Dialect, sources: _Sour
     kinds: dict[str, set] = {}
     for n, v in [*table.items(), *own.items()]:
         kinds.setdefault(n.removesuffix("#sampler"), set()).add(_kind(v))
+    probes = _LightProbes(scene, key)
     active: dict[str, str] = {}
     slots = {_pattern(n) for n in table if "[" in n}
     for name in program:
@@ -310,7 +328,7 @@ def _uniforms(program, key: FeatureKey, scene: Scene, d: Dialect, sources: _Sour
             _error(errors, stage, name, line, col,
                    f"`{name}` is past the interface's {MAX_LIGHTS} slots of `{_base(name)}`",
                    f"declare `{_base(name)}[{MAX_LIGHTS}]` (or fewer) and loop to the scene's light count")
-        elif entry is None and (lacks := _scene_lacks(name, scene, key)) is not None:
+        elif entry is None and (lacks := probes.lacks(name)) is not None:
             _error(errors, stage, name, line, col, f"`{name}` ({gl_type}) cannot be filled for this scene: {lacks}", None)
         elif entry is None:
             same_kind = [c for c, k in kinds.items() if gl_type in k]
